@@ -1,0 +1,94 @@
+"""Shared pieces of every exported table format: atomic writes, checksums, header checks.
+
+Every exported table is a JSON document (or a JSON header beside a raw array file) with
+``format``, ``schema_version`` and ``checksum`` fields. The checksum is the SHA-256 of
+the canonical JSON of the document without its ``checksum`` field (``sort_keys``,
+compact separators), so a loader can recompute it with the standard library alone.
+Loaders use NumPy and the standard library only, so they run on the robot side.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+
+class TableError(ValueError):
+    """An exported table is corrupted, truncated, of the wrong format or version."""
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def sha256_hex(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def canonical_json(obj: Any) -> bytes:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
+
+
+def document_checksum(doc: dict) -> str:
+    """SHA-256 of the canonical JSON of ``doc`` without its ``checksum`` key."""
+    return sha256_hex(canonical_json({k: v for k, v in doc.items() if k != "checksum"}))
+
+
+def write_json_document(path: str | os.PathLike, doc: dict) -> dict:
+    """Add the checksum to ``doc`` and write it atomically; returns the written document."""
+    doc = dict(doc)
+    doc["checksum"] = document_checksum(doc)
+    atomic_write_text(path, json.dumps(doc, indent=1, sort_keys=True, allow_nan=False) + "\n")
+    return doc
+
+
+def read_json_document(path: str | os.PathLike, fmt: str, schema_version: int) -> dict:
+    """Read a JSON table, checking format name, schema version and checksum.
+
+    Raises ``TableError`` naming the file and the field that is wrong.
+    """
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise TableError(f"{path}: not valid JSON (truncated or corrupted?): {e}") from None
+    if not isinstance(doc, dict):
+        raise TableError(f"{path}: top level must be an object, got {type(doc).__name__}")
+    check_header(doc, path, fmt, schema_version)
+    if doc.get("checksum") != document_checksum(doc):
+        raise TableError(f"{path}: checksum mismatch: the file was modified or corrupted")
+    return doc
+
+
+def check_header(doc: dict, path: Any, fmt: str, schema_version: int) -> None:
+    """Check the ``format`` and ``schema_version`` fields of a table header."""
+    if doc.get("format") != fmt:
+        raise TableError(f"{path}: field 'format' is {doc.get('format')!r}, expected {fmt!r}")
+    if doc.get("schema_version") != schema_version:
+        raise TableError(
+            f"{path}: field 'schema_version' is {doc.get('schema_version')!r}, "
+            f"this loader reads {schema_version}"
+        )
