@@ -1,0 +1,121 @@
+"""Save and restore the whole training state with orbax, so a killed run resumes exactly.
+
+A checkpoint at step ``n`` is a directory ``<dir>/<n>/`` with two items: ``state``, any
+pytree of arrays (parameters, optax state, raw PRNG key, iteration, best so far), and
+``metadata``, a small JSON-able dict (config hash, wall-clock, counters). Orbax writes a
+step into a temporary directory and renames it when complete, so a process killed
+mid-save leaves the previous steps intact; leftover temporaries are removed when the
+directory is opened again. Only the latest ``keep`` steps are kept.
+
+Saving is synchronous (``save`` returns once the step is committed): training steps here
+are short and a resume must never find a step that is announced but not on disk.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+
+
+class CheckpointError(RuntimeError):
+    """No checkpoint to restore, or the stored state does not fit the template."""
+
+
+
+
+class TrainingCheckpoints:
+    """A directory of training checkpoints, keeping the latest ``keep`` steps.
+
+    Use as a context manager (or call ``close``)::
+
+        with TrainingCheckpoints(out / "ckpt", keep=3) as ckpt:
+            if ckpt.latest_step() is not None:
+                state, meta = ckpt.restore(like=state)
+            ...
+            ckpt.save(int(state.iteration), state, {"config_hash": h})
+    """
+
+    def __init__(self, directory: str | os.PathLike, keep: int = 3) -> None:
+        if keep < 1:
+            raise ValueError(f"keep = {keep!r}: must keep at least one checkpoint")
+        self.directory = os.path.abspath(directory)
+        self._manager = ocp.CheckpointManager(
+            self.directory,
+            options=ocp.CheckpointManagerOptions(
+                preservation_policy=ocp.checkpoint_managers.LatestN(keep),
+                enable_async_checkpointing=False,
+                cleanup_tmp_directories=True,
+            ),
+        )
+
+    def save(self, step: int, state: Any, metadata: dict | None = None) -> None:
+        """Write ``state`` (pytree of arrays) and ``metadata`` (JSON-able dict) as ``step``."""
+        if not isinstance(step, (int, np.integer)) or step < 0:
+            raise ValueError(f"step = {step!r}: must be a non-negative integer")
+        self._manager.save(
+            int(step),
+            args=ocp.args.Composite(
+                state=ocp.args.StandardSave(state),
+                metadata=ocp.args.JsonSave(dict(metadata or {})),
+            ),
+            force=True,
+        )
+        self._manager.wait_until_finished()
+
+    def latest_step(self) -> int | None:
+        """The newest complete step, or ``None`` if there is none."""
+        return self._manager.latest_step()
+
+    def all_steps(self) -> list[int]:
+        """Complete steps on disk, ascending."""
+        return sorted(self._manager.all_steps())
+
+    def restore(self, like: Any, step: int | None = None) -> tuple[Any, dict]:
+        """Restore ``(state, metadata)`` of ``step`` (default: latest).
+
+        ``like`` is a pytree with the structure, shapes and dtypes of the saved state (a
+        freshly initialized state, or its ``jax.eval_shape``); the result has exactly that
+        structure, with optax states as their own types, not dicts.
+        """
+        manager = self._manager
+        if step is None:
+            step = manager.latest_step()
+            if step is None:
+                raise CheckpointError(f"{self.directory}: no checkpoint to restore")
+        elif step not in manager.all_steps():
+            raise CheckpointError(
+                f"{self.directory}: no checkpoint for step {step} (have {self.all_steps()})"
+            )
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, like)
+        try:
+            restored = manager.restore(
+                step,
+                args=ocp.args.Composite(
+                    state=ocp.args.StandardRestore(abstract),
+                    metadata=ocp.args.JsonRestore(),
+                ),
+            )
+        except (ValueError, KeyError, TypeError) as e:
+            raise CheckpointError(
+                f"{self.directory}: step {step} does not match the given state template: {e}"
+            ) from e
+        return restored.state, dict(restored.metadata)
+
+    def close(self) -> None:
+        self._manager.close()
+
+    def __enter__(self) -> TrainingCheckpoints:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def latest_step(directory: str | os.PathLike) -> int | None:
+    """The newest complete checkpoint step in ``directory``; ``None`` if none (or no dir)."""
+    # Reads the directory listing only: unlike opening a manager, it never cleans up.
+    return max(ocp.utils.checkpoint_steps(os.path.abspath(directory)), default=None)
