@@ -1,1 +1,29 @@
-"""aibojax.learn"""
+"""aibojax.learn: gait learning by finite-difference policy gradient, training checkpoints."""
+
+from aibojax.learn.checkpoint import CheckpointError, TrainingCheckpoints, latest_step
+from aibojax.learn.pg import (
+    PGConfig,
+    PGState,
+    estimate_adjustment,
+    make_optimizer,
+    normalize,
+    pg_init,
+    pg_iteration,
+    pg_run,
+    sample_perturbations,
+)
+
+__all__ = [
+    "CheckpointError",
+    "PGConfig",
+    "PGState",
+    "TrainingCheckpoints",
+    "estimate_adjustment",
+    "latest_step",
+    "make_optimizer",
+    "normalize",
+    "pg_init",
+    "pg_iteration",
+    "pg_run",
+    "sample_perturbations",
+]
