@@ -1,0 +1,211 @@
+"""A robot's world model (seed chapter 3, Table 1; reliabilities of seed 7.4).
+
+Objects are kept in fixed slots, each in both frames: relative (robot frame: x forward,
+y left, metres) and absolute (field frame of ``aibojax.field``), with a velocity (field
+frame, m/s), a reliability in [0, 1] at its last update and the time of that update.
+
+Slots (``NUM_SLOTS`` = 14): ball 0; goals 1-2 (yellow, sky-blue); beacons 3-6 (in the
+order of ``field.BEACON_NAMES``); teammates 7-9 (the other three robots of the team in
+increasing index order); opponents 10-13. Goals and beacons have constant absolute
+positions. The seed keeps 2 beacons; we keep the 4 of the 2006 field.
+
+Reliability decays linearly with age to zero at the slot's forget time (10 s for the
+ball: "a ball last seen 10 s ago is no longer reliable"), and a slot is used only while
+its reliability is positive. Percepts (relative) are converted to the field frame through
+the robot's own pose; message positions (absolute) are converted to the robot frame the
+same way. A fresh percept always replaces a slot; a message replaces it when its decayed
+reliability (times ``MESSAGE_BELIEF``) beats the slot's.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from flax import struct
+
+from aibojax import field as fieldlib
+from aibojax.comm.message import Inbox
+
+BALL = 0
+GOALS = slice(1, 3)
+BEACONS = slice(3, 7)
+MATES = slice(7, 10)
+OPPONENTS = slice(10, 14)
+NUM_SLOTS = 14
+NUM_MATES = 3
+NUM_OPPONENTS = 4
+
+MESSAGE_BELIEF = 0.8  # a teammate's word counts a little less than one's own eyes
+VELOCITY_GAIN = 0.5  # low-pass gain of the velocity estimate from successive positions
+VELOCITY_MAX_AGE = 1.0  # s; older positions give no velocity
+MAX_SPEED = 5.0  # m/s; velocity estimates are clipped to this
+
+
+@struct.dataclass
+class Percepts:
+    """One robot's sensing for a cycle (from vision and localization).
+
+    time: () float32 s. pose: (3,) float32 field-frame (x, y, theta) from localization;
+    pose_reliability: () float32. rel: (NUM_SLOTS, 2) float32 robot-frame positions;
+    seen: (NUM_SLOTS,) bool; reliability: (NUM_SLOTS,) float32 of each percept.
+    """
+
+    time: jnp.ndarray
+    pose: jnp.ndarray
+    pose_reliability: jnp.ndarray
+    rel: jnp.ndarray
+    seen: jnp.ndarray
+    reliability: jnp.ndarray
+
+
+@struct.dataclass
+class WorldModel:
+    """Per-robot world model; slot arrays have leading axis NUM_SLOTS.
+
+    time: () s. pose: (3,) own pose; pose_reliability: ().
+    rel, abs, vel: (S, 2) float32 robot frame / field frame / field-frame m/s.
+    reliability0: (S,) reliability at the last update; last_update: (S,) s;
+    forget_s: (S,) age at which reliability reaches zero; constant: (S,) bool, absolute
+    position fixed (goals, beacons).
+    mate_role: (3,) int32 last reported role; mate_holds_ball: (3,) bool;
+    mate_dead: (3,) bool, from the link tracker.
+    """
+
+    time: jnp.ndarray
+    pose: jnp.ndarray
+    pose_reliability: jnp.ndarray
+    rel: jnp.ndarray
+    abs: jnp.ndarray
+    vel: jnp.ndarray
+    reliability0: jnp.ndarray
+    last_update: jnp.ndarray
+    forget_s: jnp.ndarray
+    constant: jnp.ndarray
+    mate_role: jnp.ndarray
+    mate_holds_ball: jnp.ndarray
+    mate_dead: jnp.ndarray
+
+
+def to_field(pose: jnp.ndarray, rel: jnp.ndarray) -> jnp.ndarray:
+    """Robot-frame points (..., 2) -> field frame, for pose (3,) = (x, y, theta)."""
+    c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
+    x, y = rel[..., 0], rel[..., 1]
+    return jnp.stack([pose[0] + c * x - s * y, pose[1] + s * x + c * y], axis=-1)
+
+
+def to_robot(pose: jnp.ndarray, xy: jnp.ndarray) -> jnp.ndarray:
+    """Field-frame points (..., 2) -> robot frame, for pose (3,) = (x, y, theta)."""
+    c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
+    dx, dy = xy[..., 0] - pose[0], xy[..., 1] - pose[1]
+    return jnp.stack([c * dx + s * dy, -s * dx + c * dy], axis=-1)
+
+
+def init_world_model(
+    field: fieldlib.Field = fieldlib.DEFAULT_FIELD,
+    ball_forget_s: float = 10.0,
+    robot_forget_s: float = 10.0,
+    landmark_forget_s: float = 10.0,
+) -> WorldModel:
+    """An empty world model: nothing known except the landmarks' absolute positions."""
+    s = NUM_SLOTS
+    absolute = jnp.zeros((s, 2), jnp.float32)
+    absolute = absolute.at[GOALS].set(fieldlib.goal_centres(field))
+    absolute = absolute.at[BEACONS].set(fieldlib.beacon_positions(field))
+    forget = jnp.full((s,), robot_forget_s, jnp.float32)
+    forget = forget.at[BALL].set(ball_forget_s)
+    forget = forget.at[GOALS].set(landmark_forget_s).at[BEACONS].set(landmark_forget_s)
+    constant = jnp.zeros((s,), bool).at[GOALS].set(True).at[BEACONS].set(True)
+    return WorldModel(
+        time=jnp.zeros((), jnp.float32),
+        pose=jnp.zeros(3, jnp.float32),
+        pose_reliability=jnp.zeros((), jnp.float32),
+        rel=jnp.zeros((s, 2), jnp.float32),
+        abs=absolute,
+        vel=jnp.zeros((s, 2), jnp.float32),
+        reliability0=jnp.zeros((s,), jnp.float32),
+        last_update=jnp.full((s,), -1e3, jnp.float32),
+        forget_s=forget,
+        constant=constant,
+        mate_role=jnp.zeros(NUM_MATES, jnp.int32),
+        mate_holds_ball=jnp.zeros(NUM_MATES, bool),
+        mate_dead=jnp.zeros(NUM_MATES, bool),
+    )
+
+
+def decayed(r0: jnp.ndarray, age: jnp.ndarray, forget_s: jnp.ndarray) -> jnp.ndarray:
+    """Reliability ``r0`` after ``age`` seconds: linear decay to 0 at ``forget_s``."""
+    return r0 * jnp.clip(1.0 - age / forget_s, 0.0, 1.0)
+
+
+def reliability(wm: WorldModel, time: jnp.ndarray | None = None) -> jnp.ndarray:
+    """(NUM_SLOTS,) float32 current reliability of every slot at ``time`` (default: the
+    world model's time)."""
+    t = wm.time if time is None else time
+    return decayed(wm.reliability0, t - wm.last_update, wm.forget_s)
+
+
+def usable(wm: WorldModel, time: jnp.ndarray | None = None) -> jnp.ndarray:
+    """(NUM_SLOTS,) bool: the slot may be used in decisions (reliability above zero)."""
+    return reliability(wm, time) > 0.0
+
+
+def _message_candidates(wm: WorldModel, inbox: Inbox, t: jnp.ndarray):
+    """Per-slot candidates from messages: (decayed reliability (S,), r0 (S,), time (S,),
+    abs (S, 2), vel (S, 2))."""
+    m = inbox.messages
+    ok = inbox.received & ~inbox.mate_dead
+    ball_r0 = jnp.where(ok, m.ball_reliability * MESSAGE_BELIEF, 0.0)
+    ball_now = decayed(ball_r0, t - m.ball_time, wm.forget_s[BALL])
+    best = jnp.argmax(ball_now)
+    mate_r0 = jnp.where(ok, m.pose_reliability * MESSAGE_BELIEF, 0.0)
+
+    r0 = jnp.zeros(NUM_SLOTS, jnp.float32).at[BALL].set(ball_r0[best]).at[MATES].set(mate_r0)
+    when = jnp.full(NUM_SLOTS, -1e3, jnp.float32)
+    when = when.at[BALL].set(m.ball_time[best]).at[MATES].set(m.sent_time)
+    xy = jnp.zeros((NUM_SLOTS, 2), jnp.float32)
+    xy = xy.at[BALL].set(m.ball_xy[best]).at[MATES].set(m.pose[:, :2])
+    vel = jnp.zeros((NUM_SLOTS, 2), jnp.float32).at[BALL].set(m.ball_vel[best])
+    return decayed(r0, t - when, wm.forget_s), r0, when, xy, vel
+
+
+def integrate(wm: WorldModel, percepts: Percepts, inbox: Inbox) -> WorldModel:
+    """Update the world model with this cycle's percepts and messages (pure, unbatched)."""
+    t = percepts.time
+    pose = percepts.pose
+    now = reliability(wm, t)
+    seen_xy = to_field(pose, percepts.rel)
+    msg_now, msg_r0, msg_time, msg_xy, msg_vel = _message_candidates(wm, inbox, t)
+
+    take_msg = ~percepts.seen & (msg_now > now)
+    update = percepts.seen | take_msg
+    new_xy = jnp.where(percepts.seen[:, None], seen_xy, msg_xy)
+    new_time = jnp.where(percepts.seen, t, msg_time)
+
+    dt = new_time - wm.last_update
+    fresh = (dt > 1e-3) & (dt < VELOCITY_MAX_AGE) & (now > 0)
+    raw = (new_xy - wm.abs) / jnp.maximum(dt, 1e-3)[:, None]
+    filtered = jnp.where(fresh[:, None], VELOCITY_GAIN * raw + (1 - VELOCITY_GAIN) * wm.vel,
+                         0.0)
+    ball_from_msg = (jnp.arange(NUM_SLOTS) == BALL) & take_msg
+    new_vel = jnp.where(ball_from_msg[:, None], msg_vel, filtered)
+    speed = jnp.linalg.norm(new_vel, axis=-1, keepdims=True)
+    new_vel = new_vel * jnp.minimum(1.0, MAX_SPEED / jnp.maximum(speed, 1e-9))
+
+    dynamic_update = update & ~wm.constant
+    absolute = jnp.where(dynamic_update[:, None], new_xy, wm.abs)
+    rel = jnp.where(percepts.seen[:, None], percepts.rel, to_robot(pose, absolute))
+    m = inbox.messages
+    heard = inbox.received & ~inbox.mate_dead
+    return wm.replace(
+        time=t,
+        pose=pose,
+        pose_reliability=percepts.pose_reliability,
+        rel=rel,
+        abs=absolute,
+        vel=jnp.where(dynamic_update[:, None], new_vel, wm.vel),
+        reliability0=jnp.where(update, jnp.where(percepts.seen, percepts.reliability,
+                                                 msg_r0), wm.reliability0),
+        last_update=jnp.where(update, new_time, wm.last_update),
+        mate_role=jnp.where(heard, m.role, wm.mate_role),
+        mate_holds_ball=jnp.where(heard, m.holds_ball, wm.mate_holds_ball & ~inbox.mate_dead),
+        mate_dead=inbox.mate_dead,
+    )

@@ -1,0 +1,107 @@
+"""World model: frame conversions against NumPy rotation matrices, reliability decay (the
+10 s ball rule), and integration of percepts and messages."""
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aibojax.comm.message import Inbox, empty_message
+from aibojax.world import model as wmlib
+
+
+def _inbox(**ball):
+    m = jax.tree.map(lambda x: jnp.stack([x] * 3), empty_message())
+    m = m.replace(**ball) if ball else m
+    return Inbox(messages=m, received=jnp.array([True, False, False]),
+                 mate_dead=jnp.zeros(3, bool))
+
+
+def _percepts(t, pose, seen_ball_rel=None, r=0.9):
+    rel = jnp.zeros((wmlib.NUM_SLOTS, 2))
+    seen = jnp.zeros(wmlib.NUM_SLOTS, bool)
+    if seen_ball_rel is not None:
+        rel = rel.at[wmlib.BALL].set(jnp.asarray(seen_ball_rel))
+        seen = seen.at[wmlib.BALL].set(True)
+    return wmlib.Percepts(time=jnp.float32(t), pose=jnp.asarray(pose, jnp.float32),
+                          pose_reliability=jnp.float32(0.9), rel=rel, seen=seen,
+                          reliability=jnp.full(wmlib.NUM_SLOTS, r))
+
+
+def test_frames_match_rotation_matrix():
+    rng = np.random.default_rng(0)
+    pose = np.array([0.7, -1.2, 2.1])
+    pts = rng.normal(size=(6, 2))
+    rot = np.array([[np.cos(pose[2]), -np.sin(pose[2])], [np.sin(pose[2]), np.cos(pose[2])]])
+    want = pts @ rot.T + pose[:2]
+    got = wmlib.to_field(jnp.asarray(pose), jnp.asarray(pts))
+    np.testing.assert_allclose(np.asarray(got), want, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(wmlib.to_robot(jnp.asarray(pose), got)), pts,
+                               atol=1e-5)
+
+
+def test_reliability_decays_and_ball_unused_after_10_s():
+    wm = wmlib.init_world_model()
+    integrate = jax.jit(chex.assert_max_traces(wmlib.integrate, n=1))
+    wm = integrate(wm, _percepts(2.0, [0, 0, 0], [1.0, 0.0], r=0.9), _inbox())
+    r = [float(wmlib.reliability(wm, jnp.float32(t))[wmlib.BALL]) for t in (2.0, 7.0, 11.9)]
+    np.testing.assert_allclose(r, [0.9, 0.45, 0.009], atol=1e-5)
+    assert bool(wmlib.usable(wm, jnp.float32(11.9))[wmlib.BALL])
+    assert not bool(wmlib.usable(wm, jnp.float32(12.0))[wmlib.BALL])  # seen 10 s ago
+    assert not bool(wmlib.usable(wm, jnp.float32(20.0))[wmlib.BALL])
+    # The decay is monotone and ages keep counting after later cycles without a sighting.
+    later = integrate(wm, _percepts(9.0, [0, 0, 0]), _inbox())
+    assert float(wmlib.reliability(later)[wmlib.BALL]) == float(
+        wmlib.reliability(wm, jnp.float32(9.0))[wmlib.BALL])
+
+
+def test_percept_goes_to_field_frame_and_velocity_is_estimated():
+    wm = wmlib.init_world_model()
+    pose = [1.0, 0.5, np.pi / 2]
+    wm = wmlib.integrate(wm, _percepts(0.0, pose, [1.0, 0.0]), _inbox())
+    np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), [1.0, 1.5], atol=1e-5)
+    wm = wmlib.integrate(wm, _percepts(0.1, pose, [1.1, 0.0]), _inbox())
+    np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), [1.0, 1.6], atol=1e-5)
+    # 0.1 m in 0.1 s along +y, low-passed with gain 0.5 from rest.
+    np.testing.assert_allclose(np.asarray(wm.vel[wmlib.BALL]), [0.0, 0.5], atol=1e-4)
+    # Unseen landmarks keep their constant absolute position; their relative one follows.
+    yellow = np.asarray(wm.abs[1])
+    np.testing.assert_allclose(np.asarray(wm.rel[1]),
+                               np.asarray(wmlib.to_robot(jnp.asarray(pose), yellow)),
+                               atol=1e-5)
+
+
+def test_message_fills_an_unreliable_ball_but_not_a_fresh_one():
+    wm = wmlib.init_world_model()
+    msg_ball = dict(ball_xy=jnp.array([[2.0, -1.0]] * 3), ball_vel=jnp.array([[0.3, 0.0]] * 3),
+                    ball_reliability=jnp.full(3, 0.9), ball_time=jnp.full(3, 4.9),
+                    pose=jnp.array([[1.0, 1.0, 0.0]] * 3), pose_reliability=jnp.full(3, 0.7),
+                    sent_time=jnp.full(3, 5.0), role=jnp.array([2, 0, 0]))
+    got = wmlib.integrate(wm, _percepts(5.0, [0.0, 0.0, np.pi]), _inbox(**msg_ball))
+    np.testing.assert_allclose(np.asarray(got.abs[wmlib.BALL]), [2.0, -1.0])
+    np.testing.assert_allclose(np.asarray(got.rel[wmlib.BALL]), [-2.0, 1.0], atol=1e-5)
+    np.testing.assert_allclose(np.asarray(got.vel[wmlib.BALL]), [0.3, 0.0])
+    want_r = 0.9 * wmlib.MESSAGE_BELIEF * (1 - 0.1 / 10.0)
+    np.testing.assert_allclose(float(wmlib.reliability(got)[wmlib.BALL]), want_r, rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(got.abs[wmlib.MATES][0]), [1.0, 1.0])
+    assert int(got.mate_role[0]) == 2
+    # Only teammate 0 was received: the other mate slots stay unknown.
+    assert not np.asarray(wmlib.usable(got)[wmlib.MATES][1:]).any()
+
+    seen = wmlib.integrate(wm, _percepts(4.95, [0, 0, 0], [0.5, 0.0]), _inbox())
+    got = wmlib.integrate(seen, _percepts(5.0, [0, 0, 0]), _inbox(**msg_ball))
+    np.testing.assert_allclose(np.asarray(got.abs[wmlib.BALL]), [0.5, 0.0])  # own eyes win
+    # A dead teammate's message is ignored.
+    dead = Inbox(messages=_inbox(**msg_ball).messages, received=jnp.ones(3, bool),
+                 mate_dead=jnp.ones(3, bool))
+    got = wmlib.integrate(wm, _percepts(5.0, [0, 0, 0]), dead)
+    assert not bool(wmlib.usable(got)[wmlib.BALL])
+
+
+def test_integrate_vmaps_over_robots():
+    wms = jax.tree.map(lambda x: jnp.stack([x] * 4), wmlib.init_world_model())
+    per = jax.tree.map(lambda x: jnp.stack([x] * 4), _percepts(1.0, [0, 0, 0], [1.0, 0.0]))
+    inb = jax.tree.map(lambda x: jnp.stack([x] * 4), _inbox())
+    out = jax.vmap(wmlib.integrate)(wms, per, inb)
+    chex.assert_shape(out.abs, (4, wmlib.NUM_SLOTS, 2))
+    chex.assert_tree_all_finite(out)
