@@ -10,7 +10,7 @@
   <default>
     <joint damping="0.02" armature="0.002" frictionloss="0.005"/>
     <geom contype="0" conaffinity="0" rgba="0.85 0.85 0.85 1"/>
-    <position kp="8" kv="0.15" forcerange="-2.0 2.0"/>
+    <position kp="20" kv="0.3" forcerange="-2.0 2.0"/>
     <default class="visual"><geom group="2"/></default>
     <default class="collision"><geom contype="2" conaffinity="1" group="3" rgba="0.3 0.3 0.3 1"/></default>
     <default class="paw">
@@ -47,7 +47,6 @@
           <body name="LF_shank" pos="0.009 0.0047 -0.0695">
             <joint name="LF_j3" class="leg_j23" axis="0 1 0" range="-25 125"/>
             <geom name="LF_shank" class="visual" type="capsule" size="0.009" fromto="-0.000576698 0 -0.0074778 -0.00557475 0 -0.0722854" mass="0.073"/>
-            <geom name="LF_knee" class="collision" type="sphere" size="0.012" mass="0"/>
             <geom name="LF_paw" class="paw" pos="-0.00503142 0 -0.0652403"/>
             <site name="LF_paw" pos="-0.00503142 0 -0.0652403" size="0.004"/>
           </body>
@@ -62,7 +61,6 @@
           <body name="RF_shank" pos="0.009 -0.0047 -0.0695">
             <joint name="RF_j3" class="leg_j23" axis="0 1 0" range="-25 125"/>
             <geom name="RF_shank" class="visual" type="capsule" size="0.009" fromto="-0.000576698 0 -0.0074778 -0.00557475 0 -0.0722854" mass="0.073"/>
-            <geom name="RF_knee" class="collision" type="sphere" size="0.012" mass="0"/>
             <geom name="RF_paw" class="paw" pos="-0.00503142 0 -0.0652403"/>
             <site name="RF_paw" pos="-0.00503142 0 -0.0652403" size="0.004"/>
           </body>
@@ -77,7 +75,6 @@
           <body name="LH_shank" pos="-0.009 0.0047 -0.0695">
             <joint name="LH_j3" class="leg_j23" axis="0 -1 0" range="-25 125"/>
             <geom name="LH_shank" class="visual" type="capsule" size="0.009" fromto="0.00150039 0 -0.00734839 0.0145038 0 -0.0710344" mass="0.073"/>
-            <geom name="LH_knee" class="collision" type="sphere" size="0.012" mass="0"/>
             <geom name="LH_paw" class="paw" pos="0.0135329 0 -0.0662795"/>
             <site name="LH_paw" pos="0.0135329 0 -0.0662795" size="0.004"/>
           </body>
@@ -92,7 +89,6 @@
           <body name="RH_shank" pos="-0.009 -0.0047 -0.0695">
             <joint name="RH_j3" class="leg_j23" axis="0 -1 0" range="-25 125"/>
             <geom name="RH_shank" class="visual" type="capsule" size="0.009" fromto="0.00150039 0 -0.00734839 0.0145038 0 -0.0710344" mass="0.073"/>
-            <geom name="RH_knee" class="collision" type="sphere" size="0.012" mass="0"/>
             <geom name="RH_paw" class="paw" pos="0.0135329 0 -0.0662795"/>
             <site name="RH_paw" pos="0.0135329 0 -0.0662795" size="0.004"/>
           </body>

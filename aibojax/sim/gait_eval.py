@@ -1,0 +1,198 @@
+"""Evaluate open-loop gaits in many randomized worlds at once, through MJX or C MuJoCo.
+
+The gait is open loop, so the whole joint command sequence of a world is known before it
+runs: ``gait_controls`` computes it once (walk -> IK -> rate limit), and either backend
+plays it. ``backend="mjx"`` vmaps MJX over worlds (the GPU path); ``backend="mujoco"``
+hands the sequences to ``mujoco.rollout`` on CPU threads (the fast CPU path). Both report
+the same metrics from the same trajectory function, so they agree up to float32-vs-64
+and contact chaos (``tests/test_sim_gait_eval.py`` states the tolerance).
+"""
+
+from __future__ import annotations
+
+import os
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+from mujoco import mjx
+from mujoco import rollout as mj_rollout
+
+from aibojax.motion.walk import WalkCommand, WalkParams, walk_targets
+from aibojax.robot import constants as C
+from aibojax.sim.randomization import Randomization, WorldParams, sample_world
+from aibojax.sim.world import WalkWorld, leg_max_step, rate_limit, torso_up_and_yaw
+
+FALL_HEIGHT = 0.07  # m: torso origin below this is a fall (standing is about 0.125)
+FALL_UP_Z = 0.5  # body z axis tilted more than 60 degrees is a fall
+
+
+@struct.dataclass
+class GaitResult:
+    """Per-world gait metrics over the measured window (after the warm-up), all (B,)."""
+
+    speed: jax.Array  # m/s along the commanded direction
+    drift: jax.Array  # m/s perpendicular to it (signed, + to the left)
+    turn_rate: jax.Array  # rad/s, + counter-clockwise
+    fell: jax.Array  # bool: fell at any time
+    roll_pitch_rms: jax.Array  # rad, RMS of body roll and pitch
+    nonfinite: jax.Array  # bool: the simulation produced NaN/inf (also counted as fallen)
+
+
+def gait_controls(world: WalkWorld, params: jax.Array, command: WalkCommand, n_frames: int):
+    """(n_frames, 12) leg targets, one per 8 ms frame, for a (D,) walk parameter vector."""
+    p = WalkParams.from_vector(params)
+    ts = jnp.arange(n_frames) * C.CONTROL_DT
+    targets, _ = jax.vmap(lambda t: walk_targets(p, command, t))(ts)
+    return rate_limit(targets, jnp.asarray(world.stand_ctrl[:12]), jnp.asarray(leg_max_step()))
+
+
+def trajectory_metrics(
+    pos: jax.Array, quat: jax.Array, command: WalkCommand, warmup_frames: int
+) -> GaitResult:
+    """Metrics of one world from its torso trajectory sampled once a frame.
+
+    pos (T, 3) metres, quat (T, 4) wxyz. Directions are taken in the heading the body had
+    at the end of the warm-up.
+    """
+    finite = jnp.all(jnp.isfinite(pos)) & jnp.all(jnp.isfinite(quat))
+    pos = jnp.nan_to_num(pos)
+    quat = jnp.nan_to_num(quat)
+    up_z, yaw, roll, pitch = jax.vmap(torso_up_and_yaw)(quat)
+    w = warmup_frames
+    duration = (pos.shape[0] - 1 - w) * C.CONTROL_DT
+    heading = yaw[w] + command.theta + jnp.pi * command.backward
+    delta = pos[-1, :2] - pos[w, :2]
+    along = delta[0] * jnp.cos(heading) + delta[1] * jnp.sin(heading)
+    across = -delta[0] * jnp.sin(heading) + delta[1] * jnp.cos(heading)
+    dyaw = jnp.unwrap(yaw[w:])
+    fell = jnp.any(pos[:, 2] < FALL_HEIGHT) | jnp.any(up_z < FALL_UP_Z) | ~finite
+    rp = jnp.sqrt(jnp.mean(roll[w:] ** 2 + pitch[w:] ** 2))
+    return GaitResult(
+        speed=along / duration,
+        drift=across / duration,
+        turn_rate=(dyaw[-1] - dyaw[0]) / duration,
+        fell=fell,
+        roll_pitch_rms=rp,
+        nonfinite=~finite,
+    )
+
+
+def _frames(seconds: float) -> int:
+    return int(round(seconds / C.CONTROL_DT))
+
+
+def evaluate_gaits(
+    world: WalkWorld,
+    params_batch: jax.Array,
+    key: jax.Array,
+    seconds: float = 4.0,
+    command: WalkCommand | None = None,
+    backend: str = "mjx",
+    randomization: Randomization = Randomization(),
+    warmup: float = 1.0,
+) -> GaitResult:
+    """Run B gaits in B randomized worlds at once and measure each.
+
+    Args:
+      world: the walk world (``WalkWorld.create``).
+      params_batch: (B, D) walk parameter vectors (``WalkParams`` flat view), clipped to
+        their bounds.
+      key: PRNG key; world b is drawn from ``fold_in(key, b)``.
+      seconds: simulated time per world, including ``warmup`` seconds not measured.
+      command: the walk command (default: straight forward at full speed).
+      backend: "mjx" (vmapped MJX, jittable, for accelerators) or "mujoco" (C MuJoCo
+        through ``mujoco.rollout`` on all CPU threads).
+
+    Returns:
+      ``GaitResult`` with (B,) arrays.
+    """
+    params_batch = jnp.asarray(params_batch, jnp.float32)
+    if params_batch.ndim != 2:
+        raise ValueError(f"params_batch must be (B, D), got shape {params_batch.shape}")
+    if not 0 <= warmup < seconds:
+        raise ValueError(f"warmup {warmup} must be in [0, seconds={seconds})")
+    command = WalkCommand() if command is None else command
+    n_frames = _frames(seconds)
+    if backend == "mjx":
+        return _evaluate_mjx(world, params_batch, key, command, n_frames, randomization,
+                             _frames(warmup))
+    if backend == "mujoco":
+        ctrls, worlds = _prepare(world, params_batch, key, command, n_frames, randomization)
+        pos, quat = _mujoco_trajectories(world, np.asarray(ctrls), worlds)
+        return _metrics(pos, quat, command, _frames(warmup))
+    raise ValueError(f"backend {backend!r} unknown; use 'mjx' or 'mujoco'")
+
+
+@jax.jit(static_argnames=("world", "n_frames", "randomization"))
+def _prepare(world, params_batch, key, command, n_frames, randomization):
+    """Per-world randomization draws and command sequences for a batch of gaits."""
+    keys = jax.vmap(lambda b: jax.random.fold_in(key, b))(jnp.arange(params_batch.shape[0]))
+    worlds = jax.vmap(lambda k: sample_world(k, randomization))(keys)
+    ctrls = jax.vmap(lambda p: gait_controls(world, p, command, n_frames))(params_batch)
+    return ctrls, worlds
+
+
+@jax.jit(static_argnames=("warmup_frames",))
+def _metrics(pos, quat, command, warmup_frames):
+    return jax.vmap(trajectory_metrics, in_axes=(0, 0, None, None))(
+        pos, quat, command, warmup_frames
+    )
+
+
+@jax.jit(static_argnames=("world", "n_frames", "randomization", "warmup_frames"))
+def _evaluate_mjx(world, params_batch, key, command, n_frames, randomization, warmup_frames):
+    """The whole MJX evaluation as one program (jittable end to end, vmapped over worlds)."""
+    ctrls, worlds = _prepare(world, params_batch, key, command, n_frames, randomization)
+    pos, quat = jax.vmap(lambda c, w: mjx_rollout(world, c, w))(ctrls, worlds)
+    return _metrics(pos, quat, command, warmup_frames)
+
+
+def mjx_rollout(world: WalkWorld, ctrls: jax.Array, wp: WorldParams):
+    """One world through MJX: ctrls (T, 12) -> torso pos (T, 3) and quat (T, 4)."""
+    model = world.mjx_model_for(wp)
+    data = mjx.make_data(model).replace(
+        qpos=world.initial_qpos(wp), ctrl=jnp.asarray(world.stand_ctrl)
+    )
+
+    def frame(data, leg_ctrl):
+        data = data.replace(ctrl=data.ctrl.at[:12].set(leg_ctrl))
+        data = jax.lax.fori_loop(0, world.substeps, lambda _, d: mjx.step(model, d), data)
+        return data, (data.qpos[:3], data.qpos[3:7])
+
+    return jax.lax.scan(frame, data, ctrls)[1]
+
+
+def _mujoco_trajectories(world: WalkWorld, ctrls: np.ndarray, worlds: WorldParams,
+                         chunk_seconds: float = 1.0):
+    """All worlds through ``mujoco.rollout`` in chunks of ``chunk_seconds`` (memory)."""
+    batch, n_frames, _ = ctrls.shape
+    models = [world.mj_model_for(jax.tree.map(lambda x, b=b: x[b], worlds)) for b in range(batch)]
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    nthread = os.cpu_count() or 1
+    datas = [mujoco.MjData(world.mj_model) for _ in range(nthread)]
+    state = np.empty((batch, mujoco.mj_stateSize(world.mj_model, spec)))
+    scratch = mujoco.MjData(world.mj_model)
+    for b in range(batch):
+        scratch.qpos[:] = world.initial_qpos(jax.tree.map(lambda x, b=b: x[b], worlds), np)
+        scratch.qvel[:] = 0.0
+        scratch.ctrl[:] = world.stand_ctrl
+        mujoco.mj_forward(models[b], scratch)
+        mujoco.mj_getState(models[b], scratch, state[b], spec)
+    full = np.broadcast_to(world.stand_ctrl, (batch, n_frames, world.stand_ctrl.size)).copy()
+    full[:, :, :12] = ctrls
+    full = np.repeat(full, world.substeps, axis=1)
+    chunk = max(1, _frames(chunk_seconds)) * world.substeps
+    qpos0 = 1  # FULLPHYSICS state: time, qpos, qvel, ...
+    pos, quat = [], []
+    for start in range(0, full.shape[1], chunk):
+        states, _ = mj_rollout.rollout(
+            models, datas, state, full[:, start : start + chunk], persistent_pool=True
+        )
+        frames = states[:, world.substeps - 1 :: world.substeps]
+        pos.append(frames[:, :, qpos0 : qpos0 + 3])
+        quat.append(frames[:, :, qpos0 + 3 : qpos0 + 7])
+        state = states[:, -1]
+    return jnp.asarray(np.concatenate(pos, 1)), jnp.asarray(np.concatenate(quat, 1))
