@@ -105,7 +105,7 @@ class WalkTable:
     @property
     def theta_deg(self) -> np.ndarray:
         """(N,) float64, degrees."""
-        return np.degrees(self.theta)
+        return np.degrees(np.asarray(self.theta, np.float64))
 
     def __len__(self) -> int:
         return len(self.theta)
@@ -135,8 +135,10 @@ def write_walk_table(path: str | os.PathLike, table: WalkTable) -> dict:
     ``TableError`` naming the field for an invalid table.
     """
     path = Path(path)
-    csv_text = _csv_text(table)
-    doc = _table_to_doc(table, csv_path_for(path).name, sha256_hex(csv_text.encode()))
+    doc = _table_to_doc(table)
+    csv_text = _csv_text(doc)
+    doc["csv_file"] = csv_path_for(path).name
+    doc["csv_sha256"] = sha256_hex(csv_text.encode())
     _doc_to_table(doc, path)  # one validation path for writing and reading
     atomic_write_text(csv_path_for(path), csv_text)
     return write_json_document(path, doc)
@@ -158,7 +160,12 @@ def load_walk_table(
     or a CSV whose hash differs from the recorded one.
     """
     path = Path(path)
-    doc = read_json_document(path, FORMAT, SCHEMA_VERSION)
+    try:
+        doc = read_json_document(path, FORMAT, SCHEMA_VERSION)
+    except TableError:
+        raise
+    except ValueError as e:  # Python's json reads NaN/Infinity, its checksum cannot
+        raise TableError(f"{path}: contains a non-finite number (NaN or Infinity): {e}") from None
     table = _doc_to_table(doc, path)
     if expected_config_hash is not None and table.config_hash != expected_config_hash:
         raise TableError(
@@ -181,20 +188,22 @@ def load_walk_table(
     return table
 
 
-def _csv_text(table: WalkTable) -> str:
+def _csv_text(doc: dict) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow([*CELL_COLUMNS, *table.param_names, *METRIC_UNITS, "num_worlds"])
-    for i in range(len(table)):
+    writer.writerow([*CELL_COLUMNS, *doc["param_names"], *METRIC_UNITS, "num_worlds"])
+    for e in doc["entries"]:
+        # csv writes floats with str(), which is the shortest round-trip repr.
         writer.writerow(
-            [str(table.walk_type[i]), repr(float(table.theta[i])), repr(float(table.theta_deg[i])),
-             str(table.direction[i]), *(repr(float(v)) for v in table.params[i]),
-             *(repr(float(getattr(table, m)[i])) for m in METRIC_UNITS), int(table.num_worlds[i])]
-        )  # fmt: skip
+            [e[c] for c in CELL_COLUMNS]
+            + [e["params"][n] for n in doc["param_names"]]
+            + [e[m] for m in (*METRIC_UNITS, "num_worlds")]
+        )
     return buf.getvalue()
 
 
-def _table_to_doc(table: WalkTable, csv_file: str, csv_sha256: str) -> dict:
+def _table_to_doc(table: WalkTable) -> dict:
+    """The JSON document of ``table``, without the CSV fields and the checksum."""
     names = [str(n) for n in table.param_names]
     n = len(table.theta)
     fields = ("walk_type", "direction", "params", *METRIC_UNITS, "num_worlds")
@@ -222,7 +231,7 @@ def _table_to_doc(table: WalkTable, csv_file: str, csv_sha256: str) -> dict:
         {
             "walk_type": str(table.walk_type[i]),
             "theta_rad": float(table.theta[i]),
-            "theta_deg": float(np.degrees(table.theta[i])),
+            "theta_deg": math.degrees(float(table.theta[i])),
             "direction": str(table.direction[i]),
             "params": dict(zip(names, (float(v) for v in params[i]), strict=True)),
             **{m: float(getattr(table, m)[i]) for m in METRIC_UNITS},
@@ -243,8 +252,6 @@ def _table_to_doc(table: WalkTable, csv_file: str, csv_sha256: str) -> dict:
             **METRIC_UNITS,
         },
         "bounds": bounds,
-        "csv_file": csv_file,
-        "csv_sha256": csv_sha256,
         "entries": entries,
     }
 
