@@ -230,6 +230,8 @@ def test_writer_rejects_bad_tables_and_keeps_the_old_file(written):
         "drift has 3 rows": dataclasses.replace(table, drift=table.drift[:3]),
         "clashes with a column": dataclasses.replace(table, param_names=(*NAMES[:-1], "drift")),
         "both be given": dataclasses.replace(table, upper=None),
+        r"upper has shape \(5,\)": dataclasses.replace(table, upper=UPPER[:5]),
+        "num_worlds must be integers": dataclasses.replace(table, num_worlds=table.fall_rate),
     }
     for message, bad in bad_tables.items():
         with pytest.raises(TableError, match=message):

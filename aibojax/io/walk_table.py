@@ -119,6 +119,7 @@ def config_hash(resolved_config: Mapping[str, Any] | Any) -> str:
 
 
 def utc_now() -> str:
+    """The current UTC time as ISO 8601 to the second, for ``WalkTable.created``."""
     return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
@@ -130,9 +131,9 @@ def csv_path_for(json_path: str | os.PathLike) -> Path:
 def write_walk_table(path: str | os.PathLike, table: WalkTable) -> dict:
     """Validate ``table`` and write ``path`` (JSON) and the CSV beside it, atomically.
 
-    The CSV is written first; the JSON, which records the CSV's hash, last, so a reader
-    that finds a JSON also finds its CSV. Returns the written JSON document. Raises
-    ``TableError`` naming the field for an invalid table.
+    The CSV is written first and the JSON, which records the CSV's hash, last: a crash in
+    between leaves the old JSON, whose ``csv_sha256`` then exposes the new CSV. Returns
+    the written JSON document. Raises ``TableError`` naming the field for an invalid table.
     """
     path = Path(path)
     doc = _table_to_doc(table)
@@ -219,10 +220,18 @@ def _table_to_doc(table: WalkTable) -> dict:
         raise TableError(
             f"WalkTable.param_units has {len(table.param_units)} units for {len(names)} names"
         )
+    if np.asarray(table.num_worlds).dtype.kind not in "iu":
+        raise TableError(f"WalkTable.num_worlds must be integers, got {table.num_worlds.dtype}")
     if (table.lower is None) != (table.upper is None):
         raise TableError("WalkTable.lower and WalkTable.upper must both be given or both None")
     bounds = None
     if table.lower is not None:
+        for side in ("lower", "upper"):
+            if np.shape(getattr(table, side)) != (len(names),):
+                raise TableError(
+                    f"WalkTable.{side} has shape {np.shape(getattr(table, side))}, "
+                    f"expected ({len(names)},)"
+                )
         bounds = {
             side: dict(zip(names, (float(v) for v in np.asarray(vals, np.float64)), strict=True))
             for side, vals in (("lower", table.lower), ("upper", table.upper))
