@@ -58,7 +58,7 @@ def test_tables_match_equation_4_1(model):
 
 def test_corrected_frames_within_10_units(model):
     tables = distortion.build_tables(model)
-    _, frames = render.random_frames(4, PARAMS, jax.random.PRNGKey(5))
+    _, frames = render.random_frames(8, PARAMS, jax.random.PRNGKey(5))
 
     @jax.jit
     @chex.assert_max_traces(n=1)

@@ -1,0 +1,166 @@
+"""Blob formation (seed 4.4.1): connected components of the classified image and their
+statistics, with fixed capacity per class.
+
+Connectivity: 4-connected by default (a pixel joins its left, right, upper and lower
+neighbours of the same class; ``scipy.ndimage.label``'s default), or 8-connected.
+
+Labelling is iterative min-label propagation: every pixel starts with its own flat
+index; each round takes the minimum over same-class neighbours, then jumps pointers
+twice (label <- label of the pixel it names), which halves chain lengths. It stops when
+nothing changes or after ``max_iters`` rounds (``converged`` says which). A component's
+label is the flat index (row * W + column) of its first pixel in raster order.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from aibojax.field import ColorClass
+
+# Classes whose blobs are formed: those of objects (white and green go to line detection).
+BLOB_CLASSES = (
+    ColorClass.ORANGE,
+    ColorClass.YELLOW,
+    ColorClass.SKY_BLUE,
+    ColorClass.PINK,
+    ColorClass.RED,
+    ColorClass.DARK_BLUE,
+)
+
+
+def _shift(a: jnp.ndarray, dv: int, du: int, fill) -> jnp.ndarray:
+    """out[v, u] = a[v + dv, u + du], ``fill`` outside the image."""
+    h, w = a.shape
+    padded = jnp.pad(a, ((1, 1), (1, 1)), constant_values=fill)
+    return padded[1 + dv : 1 + dv + h, 1 + du : 1 + du + w]
+
+
+def label_components(
+    classes: jnp.ndarray, mask: jnp.ndarray, connectivity: int = 4, max_iters: int = 256
+) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """Connected components of same-class pixels within ``mask``.
+
+    Args:
+      classes: (H, W) integer class image.
+      mask: (H, W) bool, pixels to label.
+      connectivity: 4 or 8 (static).
+    Returns:
+      labels (H, W) int32 (H * W outside the mask), converged () bool, rounds () int32.
+    """
+    if connectivity not in (4, 8):
+        raise ValueError(f"connectivity must be 4 or 8, got {connectivity}")
+    h, w = classes.shape
+    n = h * w
+    offsets = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+    if connectivity == 8:
+        offsets += [(-1, -1), (-1, 1), (1, -1), (1, 1)]
+    same = [
+        mask & _shift(mask, dv, du, False) & (classes == _shift(classes, dv, du, -1))
+        for dv, du in offsets
+    ]
+    init = jnp.where(mask, jnp.arange(n, dtype=jnp.int32).reshape(h, w), n)
+
+    def jump(lab):
+        flat = jnp.concatenate([lab.reshape(-1), jnp.array([n], jnp.int32)])
+        return flat[lab]
+
+    def step(state):
+        lab, _, it = state
+        new = lab
+        for s, (dv, du) in zip(same, offsets, strict=True):
+            new = jnp.minimum(new, jnp.where(s, _shift(lab, dv, du, n), n))
+        new = jump(jump(new))
+        return new, jnp.any(new != lab), it + 1
+
+    def cond(state):
+        return state[1] & (state[2] < max_iters)
+
+    lab, changed, rounds = jax.lax.while_loop(cond, step, (init, jnp.array(True), jnp.int32(0)))
+    return lab, ~changed, rounds
+
+
+@struct.dataclass
+class Blobs:
+    """Blob statistics, (C, K) slots for the C classes of ``BLOB_CLASSES``, largest first.
+
+    area: int32 pixels; bbox: (C, K, 4) int32 (u_min, v_min, u_max, v_max), inclusive
+    columns/rows; centroid: (C, K, 2) float32 image coordinates (pixel centres);
+    density: float32 area / bbox area; bottom_left, bottom_right: (C, K, 2) int32
+    (u, v) of the lowest pixel (leftmost, rightmost among the lowest); label: int32
+    component label; valid: bool, a real blob passing the size and density filters.
+    """
+
+    area: jnp.ndarray
+    bbox: jnp.ndarray
+    centroid: jnp.ndarray
+    density: jnp.ndarray
+    bottom_left: jnp.ndarray
+    bottom_right: jnp.ndarray
+    label: jnp.ndarray
+    valid: jnp.ndarray
+
+
+def blob_statistics(
+    classes: jnp.ndarray,
+    labels: jnp.ndarray,
+    capacity: int = 8,
+    min_area: int = 4,
+    min_density: float = 0.2,
+    blob_classes=BLOB_CLASSES,
+) -> Blobs:
+    """Statistics of the ``capacity`` largest blobs of each class (see ``Blobs``)."""
+    h, w = classes.shape
+    n = h * w
+    lab = labels.reshape(-1)
+    v, u = jnp.divmod(jnp.arange(n, dtype=jnp.int32), w)
+    seg = dict(segment_ids=lab, num_segments=n + 1)
+    area = jax.ops.segment_sum(jnp.ones(n, jnp.int32), **seg)[:n]
+    u0 = jax.ops.segment_min(u, **seg)[:n]
+    u1 = jax.ops.segment_max(u, **seg)[:n]
+    v0 = jax.ops.segment_min(v, **seg)[:n]
+    v1 = jax.ops.segment_max(v, **seg)[:n]
+    su = jax.ops.segment_sum(u.astype(jnp.float32), **seg)[:n]
+    sv = jax.ops.segment_sum(v.astype(jnp.float32), **seg)[:n]
+    low_right = jax.ops.segment_max(v * w + u, **seg)[:n]
+    low_left = jax.ops.segment_max(v * w + (w - 1 - u), **seg)[:n]
+    root_class = classes.reshape(-1)
+
+    def per_class(c):
+        score = jnp.where((root_class == c) & (area > 0), area, 0)
+        top_area, idx = jax.lax.top_k(score, capacity)
+        a = top_area.astype(jnp.float32)
+        box = jnp.stack([u0[idx], v0[idx], u1[idx], v1[idx]], axis=-1)
+        box_area = ((box[:, 2] - box[:, 0] + 1) * (box[:, 3] - box[:, 1] + 1)).astype(jnp.float32)
+        density = jnp.where(top_area > 0, a / jnp.maximum(box_area, 1.0), 0.0)
+        centroid = jnp.stack([su[idx], sv[idx]], -1) / jnp.maximum(a, 1.0)[:, None] + 0.5
+        lr, ll = low_right[idx], low_left[idx]
+        return Blobs(
+            area=top_area,
+            bbox=box,
+            centroid=centroid,
+            density=density,
+            bottom_left=jnp.stack([w - 1 - ll % w, ll // w], -1),
+            bottom_right=jnp.stack([lr % w, lr // w], -1),
+            label=idx.astype(jnp.int32),
+            valid=(top_area >= min_area) & (density >= min_density),
+        )
+
+    return jax.vmap(per_class)(jnp.asarray([int(c) for c in blob_classes], jnp.int32))
+
+
+def form_blobs(
+    classes: jnp.ndarray,
+    capacity: int = 8,
+    min_area: int = 4,
+    min_density: float = 0.2,
+    max_iters: int = 256,
+) -> tuple[Blobs, jnp.ndarray, jnp.ndarray]:
+    """Label the object-class pixels of a (H, W) class image and collect blob statistics.
+
+    Returns (blobs, labels (H, W) int32, converged () bool).
+    """
+    mask = jnp.isin(classes, jnp.asarray([int(c) for c in BLOB_CLASSES]))
+    labels, converged, _ = label_components(classes, mask, 4, max_iters)
+    return blob_statistics(classes, labels, capacity, min_area, min_density), labels, converged
