@@ -1,0 +1,259 @@
+"""Object recognition from blobs (seed 4.4.2-4.4.3): ball, goals, beacons, obstacles.
+
+All positions are in the frame of the camera pose given (``frame_from_camera``, z = 0
+the floor); with the robot-frame pose they are relative to the robot, metres.
+
+- Ball: the largest dense orange blob. Its border pixels (pixels of the blob with a
+  4-neighbour outside it, not on the image edge, where the silhouette is cut) are
+  binned by angle around the blob centroid; the farthest border pixel of each bin is
+  kept, and the circle through each of 16 triples of bins about 120 degrees apart is
+  averaged (centre and radius). The centre ray meets the plane z = ball radius at the
+  ball; where it does not (a ball above the camera's horizon), the range from the
+  apparent radius is used instead.
+- Beacons: a pink blob stacked on (or under) a yellow or sky-blue blob, identified by
+  the band order (``field.BEACON_BANDS``). Range from the angle the two bands subtend,
+  knowing their heights, so a near-horizontal view still works; bands cut by the image
+  edge are not used.
+- Goals: the largest yellow / sky-blue blob not used by a beacon; position where the
+  middle of its lowest row meets the floor.
+- Obstacles (unspecified objects): red and dark-blue blobs; the floor points under
+  their lowest-left and lowest-right pixels give the obstacle's front edge.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from flax import struct
+
+from aibojax import field as fieldlib
+from aibojax.field import ColorClass, Field
+from aibojax.vision import camera
+from aibojax.vision.blobs import BLOB_CLASSES, Blobs
+
+NUM_BINS = 16
+TRIPLE_STEP = 5  # bins i, i + 5, i + 10 of 16: about 112 degrees apart
+
+
+def _slot(c: ColorClass) -> int:
+    return BLOB_CLASSES.index(c)
+
+
+@struct.dataclass
+class BallPercept:
+    """found: () bool; position: (3,) metres; centre: (2,) image coordinates; radius: ()
+    pixels; range_from_size: () metres from the camera by the apparent radius."""
+
+    found: jnp.ndarray
+    position: jnp.ndarray
+    centre: jnp.ndarray
+    radius: jnp.ndarray
+    range_from_size: jnp.ndarray
+
+
+@struct.dataclass
+class LandmarkPercepts:
+    """goals_found (2,) bool, goals (2, 2) (yellow, sky-blue); beacons_found (4,) bool,
+    beacons (4, 2) in ``field.BEACON_NAMES`` order; positions in metres."""
+
+    goals_found: jnp.ndarray
+    goals: jnp.ndarray
+    beacons_found: jnp.ndarray
+    beacons: jnp.ndarray
+
+
+@struct.dataclass
+class ObstaclePercepts:
+    """valid (M,) bool; left, right (M, 2) floor points of the front edge, metres;
+    team (M,) int32 0 red, 1 dark blue."""
+
+    valid: jnp.ndarray
+    left: jnp.ndarray
+    right: jnp.ndarray
+    team: jnp.ndarray
+
+
+def _circumcircle(p1, p2, p3):
+    """Circle through three (..., 2) points: centre (..., 2), radius (...), ok (...)."""
+    ax, ay = p1[..., 0], p1[..., 1]
+    bx, by = p2[..., 0], p2[..., 1]
+    cx, cy = p3[..., 0], p3[..., 1]
+    d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    ok = jnp.abs(d) > 1.0  # twice the triangle area in pixels^2, rejects collinear triples
+    sd = jnp.where(ok, d, 1.0)
+    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / sd
+    uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / sd
+    centre = jnp.stack([ux, uy], -1)
+    return centre, jnp.linalg.norm(p1 - centre, axis=-1), ok
+
+
+def fit_ball_circle(labels: jnp.ndarray, label: jnp.ndarray, centroid: jnp.ndarray):
+    """Circle of the blob ``label`` in a (H, W) label image from its border pixels.
+
+    Returns centre (2,) image coordinates, radius () pixels, ok () bool (at least one
+    non-degenerate triple).
+    """
+    h, w = labels.shape
+    inside = labels == label
+    padded = jnp.pad(inside, 1, constant_values=True)
+    outside_nb = ~padded[:-2, 1:-1] | ~padded[2:, 1:-1] | ~padded[1:-1, :-2] | ~padded[1:-1, 2:]
+    v, u = jnp.meshgrid(jnp.arange(h), jnp.arange(w), indexing="ij")
+    on_edge = (u == 0) | (u == w - 1) | (v == 0) | (v == h - 1)
+    border = inside & outside_nb & ~on_edge
+    xy = jnp.stack([u + 0.5, v + 0.5], -1).astype(jnp.float32)
+    rel = xy - centroid
+    dist = jnp.linalg.norm(rel, axis=-1)
+    bins = (
+        jnp.floor(
+            (jnp.arctan2(rel[..., 1], rel[..., 0]) + jnp.pi) / (2 * jnp.pi) * NUM_BINS
+        ).astype(jnp.int32)
+        % NUM_BINS
+    )
+    score = jnp.where(
+        border[None] & (bins[None] == jnp.arange(NUM_BINS)[:, None, None]), dist[None], -1.0
+    ).reshape(NUM_BINS, -1)
+    best = jnp.argmax(score, axis=-1)
+    has = jnp.take_along_axis(score, best[:, None], -1)[:, 0] >= 0
+    pts = xy.reshape(-1, 2)[best]
+    i = jnp.arange(NUM_BINS)
+    j, k = (i + TRIPLE_STEP) % NUM_BINS, (i + 2 * TRIPLE_STEP) % NUM_BINS
+    centre, radius, ok = _circumcircle(pts[i], pts[j], pts[k])
+    ok = ok & has[i] & has[j] & has[k]
+    n = jnp.maximum(ok.sum(), 1)
+    centre = jnp.where(ok[:, None], centre, 0.0).sum(0) / n
+    # Border pixel centres lie half a pixel inside the silhouette.
+    radius = jnp.where(ok, radius, 0.0).sum() / n + 0.5
+    return centre, radius, ok.any()
+
+
+def recognise_ball(
+    blobs: Blobs,
+    labels: jnp.ndarray,
+    pose: jnp.ndarray,
+    f: Field = fieldlib.DEFAULT_FIELD,
+    intr: camera.Intrinsics = camera.ERS7,
+) -> BallPercept:
+    """The ball from the largest valid orange blob (see module docstring)."""
+    s = _slot(ColorClass.ORANGE)
+    valid = blobs.valid[s]
+    k = jnp.argmax(valid)  # slots are sorted by area: the first valid is the largest
+    found = valid[k]
+    centre, radius, ok = fit_ball_circle(labels, blobs.label[s, k], blobs.centroid[s, k])
+    centre = jnp.where(ok, centre, blobs.centroid[s, k])
+    radius = jnp.where(ok, radius, jnp.sqrt(blobs.area[s, k] / jnp.pi))
+    on_plane, plane_ok = camera.pixel_to_plane(pose, centre, f.ball_radius, intr)
+    ang = jnp.arctan(radius / jnp.sqrt(intr.fx * intr.fy))
+    rng = f.ball_radius / jnp.maximum(jnp.sin(ang), 1e-6)
+    ray = camera.pixel_rays(pose, centre, intr)
+    by_size = pose[:3, 3] + rng * ray / jnp.linalg.norm(ray)
+    position = jnp.where(plane_ok, on_plane, by_size)
+    return BallPercept(
+        found=found,
+        position=jnp.where(found, position, 0.0),
+        centre=centre,
+        radius=radius,
+        range_from_size=rng,
+    )
+
+
+def _elevation(pose, xy, intr):
+    d = camera.pixel_rays(pose, xy, intr)
+    return jnp.arctan2(d[..., 2], jnp.linalg.norm(d[..., :2], axis=-1)), d
+
+
+def _range_from_heights(e_top, e_bottom, z_top, z_bottom, cam_z):
+    """Horizontal distance d to a vertical extent [z_bottom, z_top] subtending elevations
+    e_top > e_bottom: the root of tan(e_top - e_bottom) = (a - b) d / (d^2 + a b) (a, b
+    the heights above the camera) that best explains e_top."""
+    a, b = z_top - cam_z, z_bottom - cam_z
+    t = jnp.maximum(jnp.tan(e_top - e_bottom), 1e-6)
+    disc = jnp.sqrt(jnp.maximum((a - b) ** 2 - 4 * t * t * a * b, 0.0))
+    roots = jnp.stack([((a - b) + disc) / (2 * t), ((a - b) - disc) / (2 * t)])
+    err = jnp.abs(jnp.arctan2(a, jnp.maximum(roots, 1e-6)) - e_top)
+    err = jnp.where(roots > 0, err, jnp.inf)
+    return roots[jnp.argmin(err)]
+
+
+def _pairs(blobs: Blobs, upper: int, lower: int):
+    """(K, K) bool: blob i of class ``upper`` sits on blob j of class ``lower``."""
+    bu, bl = blobs.bbox[upper][:, None], blobs.bbox[lower][None]
+    overlap = jnp.minimum(bu[..., 2], bl[..., 2]) - jnp.maximum(bu[..., 0], bl[..., 0]) + 1
+    narrow = jnp.minimum(bu[..., 2] - bu[..., 0], bl[..., 2] - bl[..., 0]) + 1
+    height = jnp.maximum(bu[..., 3] - bu[..., 1], bl[..., 3] - bl[..., 1]) + 1
+    gap = bl[..., 1] - bu[..., 3]
+    stacked = (overlap >= narrow // 2) & (gap >= -height // 2) & (gap <= height // 2 + 2)
+    return stacked & blobs.valid[upper][:, None] & blobs.valid[lower][None]
+
+
+def recognise_landmarks(
+    blobs: Blobs,
+    pose: jnp.ndarray,
+    f: Field = fieldlib.DEFAULT_FIELD,
+    intr: camera.Intrinsics = camera.ERS7,
+) -> LandmarkPercepts:
+    """Beacons by band order, then goals from the remaining goal-coloured blobs."""
+    bands = fieldlib.beacon_band_ranges(f)
+    z_top, z_bottom = bands[0, 1], bands[1, 0]
+    cam_xy, cam_z = pose[:2, 3], pose[2, 3]
+    pink = _slot(ColorClass.PINK)
+    used = {s: jnp.zeros(blobs.valid.shape[1], bool) for s in range(len(BLOB_CLASSES))}
+    found, positions = [], []
+    for band_a, band_b, _ in fieldlib.BEACON_BANDS:
+        upper, lower = _slot(band_a), _slot(band_b)
+        other = lower if upper == pink else upper
+        pairs = _pairs(blobs, upper, lower)
+        flat = jnp.argmax(pairs.reshape(-1))
+        i, j = flat // pairs.shape[1], flat % pairs.shape[1]
+        top_box, bottom_box = blobs.bbox[upper, i], blobs.bbox[lower, j]
+        # Bands cut by the image edge would give a wrong subtended angle.
+        inside = (top_box[1] > 0) & (bottom_box[3] < intr.height - 1)
+        inside &= jnp.minimum(top_box[0], bottom_box[0]) > 0
+        inside &= jnp.maximum(top_box[2], bottom_box[2]) < intr.width - 1
+        ok = pairs[i, j] & inside
+        u_mid = 0.25 * (top_box[0] + top_box[2] + bottom_box[0] + bottom_box[2]) + 0.5
+        e_top, d_top = _elevation(pose, jnp.stack([u_mid, top_box[1] * 1.0]), intr)
+        e_bot, _ = _elevation(pose, jnp.stack([u_mid, bottom_box[3] + 1.0]), intr)
+        dist = _range_from_heights(e_top, e_bot, z_top, z_bottom, cam_z) + f.beacon_radius
+        heading = d_top[:2] / jnp.maximum(jnp.linalg.norm(d_top[:2]), 1e-9)
+        found.append(ok)
+        positions.append(jnp.where(ok, cam_xy + dist * heading, 0.0))
+        k_other = i if other == upper else j
+        used[other] = used[other] | (ok & (jnp.arange(len(used[other])) == k_other))
+
+    goal_found, goals = [], []
+    for c in (ColorClass.YELLOW, ColorClass.SKY_BLUE):
+        s = _slot(c)
+        cand = blobs.valid[s] & ~used[s]
+        k = jnp.argmax(cand)
+        box = blobs.bbox[s, k]
+        bottom = jnp.stack([0.5 * (box[0] + box[2]) + 0.5, box[3] + 1.0])
+        g, g_ok = camera.pixel_to_ground(pose, bottom, intr)
+        ok = cand[k] & g_ok
+        goal_found.append(ok)
+        goals.append(jnp.where(ok, g, 0.0))
+    return LandmarkPercepts(
+        goals_found=jnp.stack(goal_found),
+        goals=jnp.stack(goals),
+        beacons_found=jnp.stack(found),
+        beacons=jnp.stack(positions),
+    )
+
+
+def recognise_obstacles(
+    blobs: Blobs, pose: jnp.ndarray, per_team: int = 4, intr: camera.Intrinsics = camera.ERS7
+) -> ObstaclePercepts:
+    """Front edges of red and dark-blue blobs on the floor, ``per_team`` slots each."""
+    slots = jnp.asarray([_slot(ColorClass.RED), _slot(ColorClass.DARK_BLUE)])
+    valid = blobs.valid[slots, :per_team].reshape(-1)
+    left_px = blobs.bottom_left[slots, :per_team].reshape(-1, 2) + jnp.array([0.0, 1.0])
+    right_px = blobs.bottom_right[slots, :per_team].reshape(-1, 2) + jnp.array([1.0, 1.0])
+    left, ok_l = camera.pixel_to_ground(pose, left_px, intr)
+    right, ok_r = camera.pixel_to_ground(pose, right_px, intr)
+    valid = valid & ok_l & ok_r
+    team = jnp.repeat(jnp.arange(2, dtype=jnp.int32), per_team)
+    return ObstaclePercepts(
+        valid=valid,
+        left=jnp.where(valid[:, None], left, 0.0),
+        right=jnp.where(valid[:, None], right, 0.0),
+        team=team,
+    )
