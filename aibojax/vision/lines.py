@@ -1,0 +1,253 @@
+"""Field line detection (seed 4.4.4), jittable with fixed capacities.
+
+1. ``reduce_half``: each 2x2 square becomes one pixel of its dominant class; ties go to
+   white, then green (so thin lines survive the reduction), then the other classes.
+2. Line candidates: white pixels with a green pixel within ``reach`` pixels in at
+   least 6 of the 8 directions (so the horizon, a white wall over green, is no line).
+3. Seeds: the first candidate of each run along 6 columns (20 pixels apart) and 5 rows
+   (19 apart) of the half-size image.
+4. Growth, seed by seed (``lax.scan``; pixels taken by one line are not taken again):
+   the region starts as the candidates within ``seed_radius`` of the seed, then for
+   ``grow_iters`` rounds takes the candidates of the seed's 8-connected candidate
+   component that lie near the region's running least-squares line (perpendicular
+   distance <= ``tol`` + 1.5 x the region's RMS residual) and within ``step`` pixels
+   beyond its current ends along the line. This is the seed's breadth-first search
+   with a bounded number of rounds of ``step`` pixels each: it follows the line and
+   stops at a break point where another line leaves it at an angle.
+5. Lines with at least ``min_pixels`` pixels are kept; near-collinear lines (angle <
+   ``merge_angle``, each centre within ``merge_offset`` pixels of the other's line) are
+   merged into the first of them.
+6. End points go to the floor by the camera model; pairs of lines meeting at more than
+   45 degrees give a corner: L where the crossing is near an end of both, T where it is
+   near an end of one and inside the other.
+
+Image coordinates of the outputs are full-size (x right, y down, pixels; see camera).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from aibojax.field import ColorClass
+from aibojax.vision import camera
+from aibojax.vision.blobs import label_components
+
+WHITE, GREEN = int(ColorClass.WHITE), int(ColorClass.GREEN)
+SCAN_COLUMNS = tuple(2 + 20 * i for i in range(6))
+SCAN_ROWS = tuple(2 + 19 * i for i in range(5))
+DIRECTIONS = ((-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
+
+
+@struct.dataclass
+class LineParams:
+    """Tuning of line detection (pixels of the half-size image unless stated)."""
+
+    reach: int = struct.field(pytree_node=False, default=6)
+    num_seeds: int = struct.field(pytree_node=False, default=24)
+    grow_iters: int = struct.field(pytree_node=False, default=10)
+    seed_radius: float = 3.0
+    step: float = 10.0
+    tol: float = 1.5
+    min_pixels: int = 12
+    merge_angle: float = 0.0873  # radians (5 degrees)
+    merge_offset: float = 3.0
+    corner_end: float = 0.2  # metres: crossing this near an end point counts as at the end
+
+
+DEFAULT_LINE_PARAMS = LineParams()
+
+
+@struct.dataclass
+class LinePercepts:
+    """S = num_seeds slots. valid: (S,) bool; count: (S,) int32 pixels; image_ends:
+    (S, 2, 2) full-size image end points; ground_ends: (S, 2, 2) floor end points,
+    metres; ground_ok: (S,) bool both ends below the horizon. Corners over line pairs
+    (P = S (S - 1) / 2): corner_valid (P,), corner (P, 2) metres, corner_kind (P,)
+    int32 0 = L, 1 = T."""
+
+    valid: jnp.ndarray
+    count: jnp.ndarray
+    image_ends: jnp.ndarray
+    ground_ends: jnp.ndarray
+    ground_ok: jnp.ndarray
+    corner_valid: jnp.ndarray
+    corner: jnp.ndarray
+    corner_kind: jnp.ndarray
+
+
+def reduce_half(classes: jnp.ndarray) -> jnp.ndarray:
+    """(H, W) class image -> (H/2, W/2) int32 of the dominant class of each 2x2 square."""
+    h, w = classes.shape
+    blocks = classes.reshape(h // 2, 2, w // 2, 2).transpose(0, 2, 1, 3).reshape(h // 2, w // 2, 4)
+    counts = jax.nn.one_hot(blocks, 9, dtype=jnp.int32).sum(axis=2)
+    priority = jnp.ones(9, jnp.int32).at[WHITE].set(3).at[GREEN].set(2).at[8].set(0)
+    return jnp.argmax(counts * 4 + priority, axis=-1).astype(jnp.int32)
+
+
+def _shift(a, dv, du, fill):
+    h, w = a.shape
+    p = max(abs(dv), abs(du))
+    padded = jnp.pad(a, p, constant_values=fill)
+    return padded[p + dv : p + dv + h, p + du : p + du + w]
+
+
+def line_candidates(small: jnp.ndarray, reach: int = 6) -> jnp.ndarray:
+    """(h, w) bool: white pixels with green within ``reach`` in >= 6 of 8 directions."""
+    green = small == GREEN
+    hits = jnp.zeros(small.shape, jnp.int32)
+    for dv, du in DIRECTIONS:
+        seen = jnp.zeros(small.shape, bool)
+        for k in range(1, reach + 1):
+            seen = seen | _shift(green, k * dv, k * du, False)
+        hits = hits + seen
+    return (small == WHITE) & (hits >= 6)
+
+
+def _seeds(cand: jnp.ndarray, num_seeds: int) -> jnp.ndarray:
+    """(num_seeds,) flat indices of run starts on the scan lines, -1 where none."""
+    starts = jnp.zeros(cand.shape, bool)
+    cols = jnp.asarray(SCAN_COLUMNS)
+    rows = jnp.asarray(SCAN_ROWS)
+    col_c = cand[:, cols]
+    col_start = col_c & ~jnp.pad(col_c, ((1, 0), (0, 0)))[:-1]
+    starts = starts.at[:, cols].set(col_start)
+    row_c = cand[rows, :]
+    row_start = row_c & ~jnp.pad(row_c, ((0, 0), (1, 0)))[:, :-1]
+    starts = starts.at[rows, :].max(row_start)
+    return jnp.nonzero(starts.reshape(-1), size=num_seeds, fill_value=-1)[0]
+
+
+def _fit(mask, xy):
+    """Least-squares line of the pixels in mask: centre (2,), unit direction (2,), n."""
+    m = mask.astype(jnp.float32)
+    n = m.sum()
+    c = (xy * m[..., None]).sum((0, 1)) / jnp.maximum(n, 1.0)
+    d = (xy - c) * m[..., None]
+    sxx, syy, sxy = (d[..., 0] ** 2).sum(), (d[..., 1] ** 2).sum(), (d[..., 0] * d[..., 1]).sum()
+    angle = 0.5 * jnp.arctan2(2 * sxy, sxx - syy)
+    return c, jnp.stack([jnp.cos(angle), jnp.sin(angle)]), n
+
+
+def _grow(member, seed_xy, xy, params: LineParams):
+    """Region of one line inside ``member`` grown from ``seed_xy`` (see module doc)."""
+    near_seed = member & (jnp.linalg.norm(xy - seed_xy, axis=-1) <= params.seed_radius)
+
+    def body(_, region):
+        c, e, n = _fit(region, xy)
+        rel = xy - c
+        along = rel @ e
+        perp = jnp.abs(rel[..., 0] * e[1] - rel[..., 1] * e[0])
+        rms = jnp.sqrt(jnp.where(region, perp**2, 0.0).sum() / jnp.maximum(n, 1.0))
+        lo = jnp.where(region, along, jnp.inf).min() - params.step
+        hi = jnp.where(region, along, -jnp.inf).max() + params.step
+        take = member & (perp <= params.tol + 1.5 * rms) & (along >= lo) & (along <= hi)
+        return jnp.where(n >= 3, take | near_seed, region)
+
+    return jax.lax.fori_loop(0, params.grow_iters, body, near_seed)
+
+
+def _segment(region, xy):
+    c, e, n = _fit(region, xy)
+    along = (xy - c) @ e
+    lo = jnp.where(region, along, jnp.inf).min()
+    hi = jnp.where(region, along, -jnp.inf).max()
+    ends = jnp.stack([c + lo * e, c + hi * e])
+    return jnp.where(n > 0, ends, 0.0), n
+
+
+def _merge(ends, valid, params: LineParams):
+    """Merge near-collinear segments (S, 2, 2) into the first of each group."""
+    d = ends[:, 1] - ends[:, 0]
+    angle = jnp.arctan2(d[:, 1], d[:, 0])
+    centre = ends.mean(1)
+    normal = jnp.stack([-jnp.sin(angle), jnp.cos(angle)], -1)
+    diff = jnp.abs((angle[:, None] - angle[None] + jnp.pi / 2) % jnp.pi - jnp.pi / 2)
+    off_ij = jnp.abs(((centre[None] - centre[:, None]) * normal[:, None]).sum(-1))
+    similar = (diff < params.merge_angle) & (off_ij < params.merge_offset)
+    similar = similar & (off_ij.T < params.merge_offset) & valid[:, None] & valid[None]
+    s = valid.shape[0]
+    earlier = jnp.arange(s)[:, None] < jnp.arange(s)[None]
+    parent = jnp.where(
+        (similar & earlier).any(0), jnp.argmax(similar & earlier, axis=0), jnp.arange(s)
+    )
+    # Merged extent: all member end points projected on the parent's line.
+    pts = ends.reshape(-1, 2)
+    owner = jnp.repeat(parent, 2)
+    e = d / jnp.maximum(jnp.linalg.norm(d, axis=-1, keepdims=True), 1e-9)
+    t = ((pts - ends[owner, 0]) * e[owner]).sum(-1)
+    tv = jnp.where(jnp.repeat(valid, 2), t, jnp.nan)
+    lo = jax.ops.segment_min(jnp.nan_to_num(tv, nan=jnp.inf), owner, num_segments=s)
+    hi = jax.ops.segment_max(jnp.nan_to_num(tv, nan=-jnp.inf), owner, num_segments=s)
+    merged = jnp.stack([ends[:, 0] + lo[:, None] * e, ends[:, 0] + hi[:, None] * e], axis=1)
+    keep = valid & (parent == jnp.arange(s))
+    return jnp.where(keep[:, None, None], merged, 0.0), keep
+
+
+def _corners(ground, ok, params: LineParams):
+    """Corner type of every pair of floor segments (S, 2, 2)."""
+    s = ok.shape[0]
+    i, j = jnp.triu_indices(s, 1)
+    a0, a1, b0, b1 = ground[i, 0], ground[i, 1], ground[j, 0], ground[j, 1]
+    da, db = a1 - a0, b1 - b0
+    cross = da[:, 0] * db[:, 1] - da[:, 1] * db[:, 0]
+    la, lb = jnp.linalg.norm(da, axis=-1), jnp.linalg.norm(db, axis=-1)
+    sin = jnp.abs(cross) / jnp.maximum(la * lb, 1e-9)
+    safe = jnp.where(jnp.abs(cross) > 1e-9, cross, 1e-9)
+    w = b0 - a0
+    ta = (w[:, 0] * db[:, 1] - w[:, 1] * db[:, 0]) / safe  # along a, fraction of its length
+    tb = (w[:, 0] * da[:, 1] - w[:, 1] * da[:, 0]) / safe
+    p = a0 + ta[:, None] * da
+    # Metres from the crossing to the nearest end (negative: inside the segment).
+    end_a = jnp.minimum(jnp.abs(ta), jnp.abs(ta - 1)) * la
+    end_b = jnp.minimum(jnp.abs(tb), jnp.abs(tb - 1)) * lb
+    inside_a = (ta > 0) & (ta < 1) & (end_a > params.corner_end)
+    inside_b = (tb > 0) & (tb < 1) & (end_b > params.corner_end)
+    at_a, at_b = end_a <= params.corner_end, end_b <= params.corner_end
+    is_l = at_a & at_b
+    is_t = (at_a & inside_b) | (at_b & inside_a)
+    valid = ok[i] & ok[j] & (sin > jnp.sin(jnp.pi / 4)) & (is_l | is_t)
+    return valid, jnp.where(valid[:, None], p, 0.0), jnp.where(is_l, 0, 1).astype(jnp.int32)
+
+
+def detect_lines(
+    classes: jnp.ndarray,
+    pose: jnp.ndarray,
+    params: LineParams = DEFAULT_LINE_PARAMS,
+    intr: camera.Intrinsics = camera.ERS7,
+) -> LinePercepts:
+    """Field lines and their corners in a (H, W) class image seen from ``pose``."""
+    small = reduce_half(classes)
+    h, w = small.shape
+    cand = line_candidates(small, params.reach)
+    comp, _, _ = label_components(jnp.zeros_like(small), cand, connectivity=8, max_iters=64)
+    comp = comp.reshape(-1)
+    seeds = _seeds(cand, params.num_seeds)
+    v, u = jnp.meshgrid(jnp.arange(h), jnp.arange(w), indexing="ij")
+    xy = jnp.stack([u + 0.5, v + 0.5], -1).astype(jnp.float32)
+
+    def per_seed(taken, seed):
+        ok = (seed >= 0) & ~taken.reshape(-1)[jnp.maximum(seed, 0)]
+        member = (comp.reshape(h, w) == comp[jnp.maximum(seed, 0)]) & ~taken & ok
+        seed_xy = xy.reshape(-1, 2)[jnp.maximum(seed, 0)]
+        region = _grow(member, seed_xy, xy, params)
+        ends, n = _segment(region, xy)
+        return taken | region, (ends, n.astype(jnp.int32))
+
+    _, (ends, count) = jax.lax.scan(per_seed, jnp.zeros((h, w), bool), seeds)
+    ends, valid = _merge(ends, count >= params.min_pixels, params)
+    image_ends = ends * 2.0  # half-size to full-size image coordinates
+    ground, g_ok = camera.pixel_to_ground(pose, image_ends, intr)
+    ground_ok = valid & g_ok.all(-1)
+    corner_valid, corner, kind = _corners(ground, ground_ok, params)
+    return LinePercepts(
+        valid=valid,
+        count=count,
+        image_ends=image_ends,
+        ground_ends=ground,
+        ground_ok=ground_ok,
+        corner_valid=corner_valid,
+        corner=corner,
+        corner_kind=kind,
+    )
