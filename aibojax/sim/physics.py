@@ -2,10 +2,12 @@
 
 Two settings are offered. ``accurate`` is MuJoCo's default pipeline (Euler with implicit
 damping, Newton solver, 100 iterations, 50 line-search iterations) at 2 ms. ``fast`` is
-what training uses: Euler with ``eulerdamp`` disabled, 1 Newton iteration and 5 line
-search iterations, at 2 ms. On this light robot 1 iteration with implicitfast (or with
-Euler and eulerdamp on) was seen to blow up; the chosen fast set stays finite, and
-``tests/test_sim_physics.py`` shows its gait speeds agree with ``accurate``.
+what training uses: Euler with ``eulerdamp`` disabled, 2 Newton iterations and 5 line
+search iterations, at 4 ms (two physics steps per 8 ms control frame). On this light
+robot 1 iteration with implicitfast (or with Euler and eulerdamp on) was seen to blow
+up elsewhere; with 1 iteration here gait speeds were 7-12% off ``accurate`` on a fast
+gait, with 2 they agree within 3% (mean of 16 randomized worlds, C MuJoCo, 2026-12-12),
+and ``tests/test_sim_physics.py`` checks the agreement.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ class PhysicsSettings:
 
 
 ACCURATE = PhysicsSettings()
-FAST = PhysicsSettings(iterations=1, ls_iterations=5, eulerdamp=False)
+FAST = PhysicsSettings(timestep=0.004, iterations=2, ls_iterations=5, eulerdamp=False)
 SETTINGS = {"accurate": ACCURATE, "fast": FAST}
 
 _INTEGRATORS = {

@@ -1,0 +1,148 @@
+"""Abstract robots of the match: camera percepts, walking with speed limits and noise,
+collisions, and their touches of the ball (pushing, dribbling, kicking).
+
+Eight robots, 0..3 team 0 and 4..7 team 1. Poses are (x, y, theta) in the field frame.
+All functions are pure and unbatched over matches (they handle the 8 robots at once).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aibojax import field as fieldlib
+from aibojax.sim.match_config import PerceptionConfig, RobotConfig
+from aibojax.strategy import behaviors as bh
+from aibojax.world import model as wmlib
+
+NUM_ROBOTS = 8
+CHIN_OFFSET = 0.13  # m, ball centre ahead of the robot centre when held
+# The body the ball bounces off is narrower than the robot-robot collision disc, so a
+# ball under the chin does not touch it.
+BALL_CONTACT_RADIUS = 0.085  # m
+
+
+def _object_robot_ids() -> np.ndarray:
+    """(8, 7) global ids of each robot's teammates (3, increasing) and opponents (4)."""
+    rows = []
+    for g in range(NUM_ROBOTS):
+        team, own = divmod(g, 4)
+        mates = [team * 4 + j for j in range(4) if j != own]
+        rows.append(mates + [(1 - team) * 4 + j for j in range(4)])
+    return np.asarray(rows, np.int32)
+
+
+OBJECT_ROBOT_IDS = _object_robot_ids()
+
+
+def object_positions(poses: jnp.ndarray, ball_xy: jnp.ndarray, field: fieldlib.Field
+                     ) -> jnp.ndarray:
+    """(8, NUM_SLOTS, 2) true field positions of every world-model slot, per robot."""
+    landmarks = jnp.concatenate([fieldlib.goal_centres(field), fieldlib.beacon_positions(field)])
+    per_robot = jnp.concatenate([
+        jnp.broadcast_to(ball_xy, (NUM_ROBOTS, 1, 2)),
+        jnp.broadcast_to(landmarks, (NUM_ROBOTS,) + landmarks.shape),
+        poses[OBJECT_ROBOT_IDS, :2],
+    ], axis=1)
+    return per_robot
+
+
+def camera_percepts(key: jax.Array, pose: jnp.ndarray, pan: jnp.ndarray,
+                    objects: jnp.ndarray, cfg: PerceptionConfig, on: jnp.ndarray
+                    ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """One robot's view: (rel (S, 2) noisy robot-frame positions, seen (S,) bool,
+    reliability (S,)). An object is seen when inside the field of view about the head
+    pan, within its range, detected (probability ``detect_prob``) and the robot is on."""
+    k_det, k_r, k_b = jax.random.split(key, 3)
+    s = objects.shape[0]
+    rel = wmlib.to_robot(pose, objects)
+    dist = jnp.linalg.norm(rel, axis=-1)
+    bearing = jnp.arctan2(rel[:, 1], rel[:, 0])
+    half_fov = jnp.deg2rad(cfg.fov_deg) / 2
+    in_fov = jnp.abs(bh.wrap_angle(bearing - pan)) <= half_fov
+    max_range = jnp.full(s, cfg.robot_range).at[wmlib.BALL].set(cfg.ball_range)
+    max_range = max_range.at[wmlib.GOALS].set(cfg.landmark_range).at[wmlib.BEACONS].set(
+        cfg.landmark_range)
+    detected = jax.random.uniform(k_det, (s,)) < cfg.detect_prob
+    seen = in_fov & (dist <= max_range) & detected & on
+    d_noisy = dist * (1 + cfg.range_noise * jax.random.normal(k_r, (s,)))
+    b_noisy = bearing + jnp.deg2rad(cfg.bearing_noise_deg) * jax.random.normal(k_b, (s,))
+    noisy = jnp.stack([d_noisy * jnp.cos(b_noisy), d_noisy * jnp.sin(b_noisy)], axis=-1)
+    reliability = 0.9 * (1 - 0.5 * jnp.clip(dist / max_range, 0.0, 1.0))
+    return noisy, seen, reliability
+
+
+def body_velocity(cmd: bh.Command, limits: tuple[float, float, float, float],
+                  holding: jnp.ndarray, dribble_factor: float
+                  ) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Commanded robot-frame velocity (2,) m/s and turn rate () rad/s within the walk's
+    limits ``(forward, backward, side, turn)``: the speed bound in a direction lies on the
+    ellipse through the forward (or backward) and the side speed."""
+    fwd, back, side, turn = limits
+    c, s = jnp.cos(cmd.direction), jnp.sin(cmd.direction)
+    vx_max = jnp.where(c >= 0, fwd, back)
+    top = 1.0 / jnp.sqrt((c / vx_max) ** 2 + (s / side) ** 2)
+    speed = jnp.clip(cmd.speed, 0.0, 1.0) * top * jnp.where(holding, dribble_factor, 1.0)
+    return jnp.stack([c, s]) * speed, jnp.clip(cmd.turn, -1.0, 1.0) * turn
+
+
+def move_robots(key: jax.Array, poses: jnp.ndarray, v_body: jnp.ndarray, omega: jnp.ndarray,
+                moving: jnp.ndarray, dt: float, cfg: RobotConfig, field: fieldlib.Field
+                ) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Walk all robots one tick with motion noise, separate overlapping robots and keep
+    them on the carpet. v_body (8, 2), omega (8,), moving (8,) bool. Returns (poses
+    (8, 3), field-frame velocities (8, 2))."""
+    k_v, k_w = jax.random.split(key)
+    noise = jax.random.normal(k_v, (NUM_ROBOTS, 2))
+    v = v_body * (1 + cfg.noise_rel * noise) + cfg.noise_abs * noise[:, ::-1]
+    w = omega + cfg.turn_noise * jax.random.normal(k_w, (NUM_ROBOTS,))
+    v = jnp.where(moving[:, None], v, 0.0)
+    w = jnp.where(moving, w, 0.0)
+    mid = poses[:, 2] + 0.5 * w * dt
+    c, s = jnp.cos(mid), jnp.sin(mid)
+    v_field = jnp.stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]], axis=-1)
+    xy = poses[:, :2] + v_field * dt
+    # One pass of pairwise separation: each robot of an overlapping pair moves half-way.
+    d = xy[:, None, :] - xy[None, :, :]
+    dist = jnp.linalg.norm(d, axis=-1) + jnp.eye(NUM_ROBOTS)
+    overlap = jnp.clip(2 * cfg.radius - dist, 0.0, None) * (1 - jnp.eye(NUM_ROBOTS))
+    xy = xy + jnp.sum(0.5 * overlap[..., None] * d / dist[..., None], axis=1)
+    bound = jnp.array([field.carpet_length / 2, field.carpet_width / 2]) - cfg.radius
+    xy = jnp.clip(xy, -bound, bound)
+    theta = bh.wrap_angle(poses[:, 2] + w * dt)
+    return jnp.concatenate([xy, theta[:, None]], axis=1), v_field
+
+
+def chin_point(pose: jnp.ndarray) -> jnp.ndarray:
+    """(..., 2) where a held ball sits, for poses (..., 3)."""
+    return pose[..., :2] + CHIN_OFFSET * jnp.stack([jnp.cos(pose[..., 2]),
+                                                     jnp.sin(pose[..., 2])], axis=-1)
+
+
+def ball_in_chin(poses: jnp.ndarray, ball_xy: jnp.ndarray) -> jnp.ndarray:
+    """(8,) bool: the true ball is under each robot's chin."""
+    rel = jax.vmap(wmlib.to_robot, in_axes=(0, None))(poses, ball_xy)
+    return jax.vmap(bh.holds_ball, in_axes=(0, None))(rel, jnp.asarray(True))
+
+
+def first_true(mask: jnp.ndarray, priority: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """(any, index) of the entry of ``mask`` with the lowest ``priority``."""
+    idx = jnp.argmin(jnp.where(mask, priority, jnp.inf))
+    return jnp.any(mask), idx
+
+
+def push_ball(ball_xy: jnp.ndarray, ball_vel: jnp.ndarray, poses: jnp.ndarray,
+              robot_vel: jnp.ndarray, ball_radius: float, restitution: float) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """The nearest robot overlapping the ball pushes it out of its disc and the ball
+    bounces off it. Returns (ball_xy, ball_vel, toucher index or -1)."""
+    d = ball_xy - poses[:, :2]
+    dist = jnp.linalg.norm(d, axis=-1)
+    reach = BALL_CONTACT_RADIUS + ball_radius
+    hit, k = first_true(dist < reach, dist)
+    n = d[k] / jnp.maximum(dist[k], 1e-9)
+    rel_v = ball_vel - robot_vel[k]
+    vn = jnp.dot(rel_v, n)
+    new_vel = jnp.where(vn < 0, ball_vel - (1 + restitution) * vn * n, ball_vel)
+    return (jnp.where(hit, poses[k, :2] + n * reach, ball_xy), jnp.where(hit, new_vel, ball_vel),
+            jnp.where(hit, k, -1).astype(jnp.int32))
