@@ -1,6 +1,7 @@
 <!-- Sony AIBO ERS-7: an original primitives-only model for aibojax.
      Numbers from shared/reference/ers7.md; they equal aibojax/robot/constants.py
-     (tests/test_robot_model.py checks it). Lengths in metres, angles in degrees.
+     (tests/test_robot_model.py checks it). Lengths in metres; joint angles in degrees, but actuator ctrlrange
+     and keyframe values in radians (MuJoCo converts only joint angles).
      Body frame: x forward, y left, z up, origin midway between the shoulders. -->
 <mujoco model="ers7">
   <compiler angle="degree" autolimits="true"/>
@@ -34,7 +35,7 @@
     <geom name="floor" type="plane" size="5 5 0.05" material="carpet" contype="1" conaffinity="2" condim="3" friction="1.0 0.02 0.001"/>
     <body name="torso" pos="0 0 0.1287">
       <freejoint name="root"/>
-      <inertial pos="0 0 -0.02" mass="0.613" diaginertia="0.00118641 0.00344884 0.0032841"/>
+      <inertial pos="0 0 -0.02" mass="0.613" diaginertia="0.001186410417 0.003448840167 0.003284096417"/>
       <geom name="torso" class="collision" type="box" size="0.1165 0.05 0.0575" pos="-0.0005 0 0.0045" mass="0" rgba="0.85 0.85 0.85 1"/>
       <site name="imu" pos="0 0 0" size="0.005"/>
       
@@ -46,9 +47,9 @@
           <geom name="LF_thigh" class="visual" type="capsule" size="0.011" fromto="0 0 -0.0105 0.009 0.0047 -0.0695" mass="0.073"/>
           <body name="LF_shank" pos="0.009 0.0047 -0.0695">
             <joint name="LF_j3" class="leg_j23" axis="0 1 0" range="-25 125"/>
-            <geom name="LF_shank" class="visual" type="capsule" size="0.009" fromto="-0.000576698 0 -0.0074778 -0.00557475 0 -0.0722854" mass="0.073"/>
-            <geom name="LF_paw" class="paw" pos="-0.00503142 0 -0.0652403"/>
-            <site name="LF_paw" pos="-0.00503142 0 -0.0652403" size="0.004"/>
+            <geom name="LF_shank" class="visual" type="capsule" size="0.009" fromto="-0.0005766978412 0 -0.007477795103 -0.005574745798 0 -0.07228535266" mass="0.073"/>
+            <geom name="LF_paw" class="paw" pos="-0.005031419539 0 -0.06524027263"/>
+            <site name="LF_paw" pos="-0.005031419539 0 -0.06524027263" size="0.004"/>
           </body>
         </body>
       </body>
@@ -60,9 +61,9 @@
           <geom name="RF_thigh" class="visual" type="capsule" size="0.011" fromto="0 0 -0.0105 0.009 -0.0047 -0.0695" mass="0.073"/>
           <body name="RF_shank" pos="0.009 -0.0047 -0.0695">
             <joint name="RF_j3" class="leg_j23" axis="0 1 0" range="-25 125"/>
-            <geom name="RF_shank" class="visual" type="capsule" size="0.009" fromto="-0.000576698 0 -0.0074778 -0.00557475 0 -0.0722854" mass="0.073"/>
-            <geom name="RF_paw" class="paw" pos="-0.00503142 0 -0.0652403"/>
-            <site name="RF_paw" pos="-0.00503142 0 -0.0652403" size="0.004"/>
+            <geom name="RF_shank" class="visual" type="capsule" size="0.009" fromto="-0.0005766978412 0 -0.007477795103 -0.005574745798 0 -0.07228535266" mass="0.073"/>
+            <geom name="RF_paw" class="paw" pos="-0.005031419539 0 -0.06524027263"/>
+            <site name="RF_paw" pos="-0.005031419539 0 -0.06524027263" size="0.004"/>
           </body>
         </body>
       </body>
@@ -74,9 +75,9 @@
           <geom name="LH_thigh" class="visual" type="capsule" size="0.011" fromto="0 0 -0.0105 -0.009 0.0047 -0.0695" mass="0.073"/>
           <body name="LH_shank" pos="-0.009 0.0047 -0.0695">
             <joint name="LH_j3" class="leg_j23" axis="0 -1 0" range="-25 125"/>
-            <geom name="LH_shank" class="visual" type="capsule" size="0.009" fromto="0.00150039 0 -0.00734839 0.0145038 0 -0.0710344" mass="0.073"/>
-            <geom name="LH_paw" class="paw" pos="0.0135329 0 -0.0662795"/>
-            <site name="LH_paw" pos="0.0135329 0 -0.0662795" size="0.004"/>
+            <geom name="LH_shank" class="visual" type="capsule" size="0.009" fromto="0.001500390017 0 -0.007348389606 0.01450377017 0 -0.07103443285" mass="0.073"/>
+            <geom name="LH_paw" class="paw" pos="0.0135329178 0 -0.06627953489"/>
+            <site name="LH_paw" pos="0.0135329178 0 -0.06627953489" size="0.004"/>
           </body>
         </body>
       </body>
@@ -88,9 +89,9 @@
           <geom name="RH_thigh" class="visual" type="capsule" size="0.011" fromto="0 0 -0.0105 -0.009 -0.0047 -0.0695" mass="0.073"/>
           <body name="RH_shank" pos="-0.009 -0.0047 -0.0695">
             <joint name="RH_j3" class="leg_j23" axis="0 -1 0" range="-25 125"/>
-            <geom name="RH_shank" class="visual" type="capsule" size="0.009" fromto="0.00150039 0 -0.00734839 0.0145038 0 -0.0710344" mass="0.073"/>
-            <geom name="RH_paw" class="paw" pos="0.0135329 0 -0.0662795"/>
-            <site name="RH_paw" pos="0.0135329 0 -0.0662795" size="0.004"/>
+            <geom name="RH_shank" class="visual" type="capsule" size="0.009" fromto="0.001500390017 0 -0.007348389606 0.01450377017 0 -0.07103443285" mass="0.073"/>
+            <geom name="RH_paw" class="paw" pos="0.0135329178 0 -0.06627953489"/>
+            <site name="RH_paw" pos="0.0135329178 0 -0.06627953489" size="0.004"/>
           </body>
         </body>
       </body>
@@ -116,23 +117,23 @@
   </worldbody>
 
   <actuator>
-    <position name="LF_j1" class="leg" joint="LF_j1" ctrlrange="-115 130"/>
-    <position name="LF_j2" class="leg" joint="LF_j2" ctrlrange="-10 88"/>
-    <position name="LF_j3" class="leg" joint="LF_j3" ctrlrange="-25 125"/>
-    <position name="RF_j1" class="leg" joint="RF_j1" ctrlrange="-115 130"/>
-    <position name="RF_j2" class="leg" joint="RF_j2" ctrlrange="-10 88"/>
-    <position name="RF_j3" class="leg" joint="RF_j3" ctrlrange="-25 125"/>
-    <position name="LH_j1" class="leg" joint="LH_j1" ctrlrange="-130 115"/>
-    <position name="LH_j2" class="leg" joint="LH_j2" ctrlrange="-10 88"/>
-    <position name="LH_j3" class="leg" joint="LH_j3" ctrlrange="-25 125"/>
-    <position name="RH_j1" class="leg" joint="RH_j1" ctrlrange="-130 115"/>
-    <position name="RH_j2" class="leg" joint="RH_j2" ctrlrange="-10 88"/>
-    <position name="RH_j3" class="leg" joint="RH_j3" ctrlrange="-25 125"/>
-    <position name="tilt" class="head" joint="tilt" ctrlrange="-80 3"/>
-    <position name="pan" class="head" joint="pan" ctrlrange="-93 93"/>
-    <position name="nod" class="head" joint="nod" ctrlrange="-20 50"/>
-    <position name="tail_tilt" class="tail" joint="tail_tilt" ctrlrange="5 60"/>
-    <position name="tail_pan" class="tail" joint="tail_pan" ctrlrange="-45 45"/>
+    <position name="LF_j1" class="leg" joint="LF_j1" ctrlrange="-2.00712864 2.268928028"/>
+    <position name="LF_j2" class="leg" joint="LF_j2" ctrlrange="-0.1745329252 1.535889742"/>
+    <position name="LF_j3" class="leg" joint="LF_j3" ctrlrange="-0.436332313 2.181661565"/>
+    <position name="RF_j1" class="leg" joint="RF_j1" ctrlrange="-2.00712864 2.268928028"/>
+    <position name="RF_j2" class="leg" joint="RF_j2" ctrlrange="-0.1745329252 1.535889742"/>
+    <position name="RF_j3" class="leg" joint="RF_j3" ctrlrange="-0.436332313 2.181661565"/>
+    <position name="LH_j1" class="leg" joint="LH_j1" ctrlrange="-2.268928028 2.00712864"/>
+    <position name="LH_j2" class="leg" joint="LH_j2" ctrlrange="-0.1745329252 1.535889742"/>
+    <position name="LH_j3" class="leg" joint="LH_j3" ctrlrange="-0.436332313 2.181661565"/>
+    <position name="RH_j1" class="leg" joint="RH_j1" ctrlrange="-2.268928028 2.00712864"/>
+    <position name="RH_j2" class="leg" joint="RH_j2" ctrlrange="-0.1745329252 1.535889742"/>
+    <position name="RH_j3" class="leg" joint="RH_j3" ctrlrange="-0.436332313 2.181661565"/>
+    <position name="tilt" class="head" joint="tilt" ctrlrange="-1.396263402 0.05235987756"/>
+    <position name="pan" class="head" joint="pan" ctrlrange="-1.623156204 1.623156204"/>
+    <position name="nod" class="head" joint="nod" ctrlrange="-0.3490658504 0.872664626"/>
+    <position name="tail_tilt" class="tail" joint="tail_tilt" ctrlrange="0.0872664626 1.047197551"/>
+    <position name="tail_pan" class="tail" joint="tail_pan" ctrlrange="-0.7853981634 0.7853981634"/>
   </actuator>
 
   <sensor>
@@ -143,6 +144,6 @@
   </sensor>
 
   <keyframe>
-    <key name="stand" qpos="0 0 0.1287 1 0 0 0 0.436332 0.139626 0.872665 0.436332 0.139626 0.872665 0.488692 0.139626 0.785398 0.488692 0.139626 0.785398 -0.523599 0 0.523599 0.349066 0" ctrl="0.436332 0.139626 0.872665 0.436332 0.139626 0.872665 0.488692 0.139626 0.785398 0.488692 0.139626 0.785398 -0.523599 0 0.523599 0.349066 0"/>
+    <key name="stand" qpos="0 0 0.1287 1 0 0 0 0.436332313 0.1396263402 0.872664626 0.436332313 0.1396263402 0.872664626 0.4886921906 0.1396263402 0.7853981634 0.4886921906 0.1396263402 0.7853981634 -0.5235987756 0 0.5235987756 0.3490658504 0" ctrl="0.436332313 0.1396263402 0.872664626 0.436332313 0.1396263402 0.872664626 0.4886921906 0.1396263402 0.7853981634 0.4886921906 0.1396263402 0.7853981634 -0.5235987756 0 0.5235987756 0.3490658504 0"/>
   </keyframe>
 </mujoco>
