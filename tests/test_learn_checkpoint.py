@@ -27,7 +27,7 @@ from aibojax.learn import (
 CONFIG = PGConfig(
     lower=(-1.0,) * 3, upper=(1.0,) * 3, epsilon=(0.1,) * 3, num_policies=6, optimizer="adam"
 )
-NUM_ITERATIONS = 12
+NUM_ITERATIONS = 8
 
 
 def noisy_quadratic(thetas, key):
@@ -65,14 +65,14 @@ def test_sigkill_and_resume_ends_bit_identical(tmp_path):
     cmd = [sys.executable, __file__, str(ckpt_dir), str(NUM_ITERATIONS), str(out)]
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) as child:
         for line in child.stdout:
-            if line.strip() == "saved 5":  # the kill lands in step 6's update or save
+            if line.strip() == "saved 3":  # the kill lands in step 4's update or save
                 os.kill(child.pid, signal.SIGKILL)
                 break
         child.wait(timeout=60)
     assert child.returncode == -signal.SIGKILL
     assert not out.exists()
     killed_at = latest_step(ckpt_dir)
-    assert 5 <= killed_at < NUM_ITERATIONS
+    assert 3 <= killed_at < NUM_ITERATIONS
 
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr[-2000:]

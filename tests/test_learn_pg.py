@@ -13,6 +13,7 @@ from aibojax.learn import (
     normalize,
     pg_init,
     pg_iteration,
+    pg_iterations,
     pg_run,
 )
 
@@ -106,6 +107,28 @@ def test_adam_first_step_is_step_size_eps_per_moving_dimension():
     np.testing.assert_array_equal(step[~moved], 0.0)
 
 
+def test_chunked_iterations_continue_a_run_and_trace_once():
+    cfg = config(num_policies=8, optimizer="adam")
+    obj = quadratic(OPTIMUM, noise=0.01)
+    whole, info = jax.jit(lambda k: pg_run(k, jnp.zeros(4), cfg, obj, 6))(jax.random.PRNGKey(5))
+
+    @jax.jit
+    @chex.assert_max_traces(n=1)
+    def chunk(state):
+        return pg_iterations(state, cfg, obj, 2)
+
+    state = pg_init(jax.random.PRNGKey(5), jnp.zeros(4), cfg)
+    scores = []
+    for _ in range(3):
+        state, chunk_info = chunk(state)
+        scores.append(chunk_info["score"])
+    assert int(state.iteration) == 6 and info["scores"].shape == (6, 9)
+    chex.assert_tree_all_finite(state)
+    for got, want in zip(jax.tree.leaves(state), jax.tree.leaves(whole), strict=True):
+        np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-6, atol=1e-7)
+    np.testing.assert_allclose(np.concatenate(scores), info["score"], rtol=1e-6)
+
+
 def test_constant_objective_never_moves():
     cfg = config(num_policies=10)
     state = pg_init(jax.random.PRNGKey(1), jnp.full(4, 0.2), cfg)
@@ -131,27 +154,14 @@ def test_converges_on_noisy_quadratic(optimizer):
     assert float(final.best_score) == pytest.approx(score.max())
 
 
-def test_converges_with_active_bounds():
-    cfg = config(lower=(-1.0, -1.0, -0.2, -1.0), upper=(0.1, 1.0, 1.0, 1.0), step_size=0.25)
-    optimum = np.array([0.8, 0.2, -0.6, 0.1], np.float32)  # dims 0 and 2 beyond the bounds
-    final, info = jax.jit(lambda k: pg_run(k, jnp.zeros(4), cfg, quadratic(optimum), 150))(
-        jax.random.PRNGKey(2)
-    )
-    theta = np.asarray(final.theta)
-    assert theta[0] == pytest.approx(0.1, abs=1e-7) and theta[2] == pytest.approx(-0.2, abs=1e-7)
-    np.testing.assert_allclose(theta[[1, 3]], optimum[[1, 3]], atol=2 * max(cfg.epsilon))
-    evaluated = np.asarray(info["aux"])  # every policy ever evaluated lies within the bounds
-    lower, upper = np.float32(cfg.lower), np.float32(cfg.upper)
-    assert np.all(evaluated >= lower) and np.all(evaluated <= upper)
-
-
 def test_seeds_and_cells_vmap_like_separate_runs():
     """vmap over seeds (and over cells, each with its own optimum) = separate runs."""
     cfg = config(num_policies=8, step_size=0.5, optimizer="adam")
     optima = jnp.asarray([OPTIMUM, OPTIMUM, -OPTIMUM])
 
     def run(key, optimum):
-        return pg_run(key, jnp.zeros(4), cfg, quadratic(optimum, noise=0.01), 60)[0].theta
+        # Noise-free: a vmapped normal() costs seconds of compile; perturbations differ anyway.
+        return pg_run(key, jnp.zeros(4), cfg, quadratic(optimum), 60)[0].theta
 
     keys = jax.random.split(jax.random.PRNGKey(7), 3)
     batched = np.asarray(jax.jit(jax.vmap(run))(keys, optima))
@@ -162,38 +172,28 @@ def test_seeds_and_cells_vmap_like_separate_runs():
     assert np.all(np.abs(batched - np.asarray(optima)) <= 4 * np.asarray(cfg.epsilon))
 
 
-def test_cells_learn_independent_optima():
-    cfg = config(num_policies=16, step_size=0.25)
-    optima = np.array([[0.3, -0.2, 0.5, 0.1], [-0.4, 0.4, -0.5, 0.0], [0.0, 0.0, 0.0, -0.1]])
+def test_cells_learn_independent_optima_within_bounds():
+    """Three cells in one batched objective; the last one's optimum lies beyond two bounds."""
+    cfg = config(lower=(-1.0, -1.0, -0.2, -1.0), upper=(0.4, 1.0, 1.0, 1.0), step_size=0.25)
+    optima = np.array([[0.3, -0.2, 0.5, 0.1], [-0.4, 0.4, -0.15, 0.0], [0.8, 0.2, -0.6, 0.1]])
     seen_shapes = []
 
     def objective(thetas, key):  # (C, t + 1, D) -> (C, t + 1), one batched evaluation
         seen_shapes.append(thetas.shape)
-        return quadratic(optima[:, None, :])(thetas, key)[0], ()
+        return quadratic(optima[:, None, :])(thetas, key)[0], thetas
 
-    final, _ = jax.jit(lambda k: pg_run(k, jnp.zeros((3, 4)), cfg, objective, 150))(
+    final, info = jax.jit(lambda k: pg_run(k, jnp.zeros((3, 4)), cfg, objective, 150))(
         jax.random.PRNGKey(4)
     )
-    assert seen_shapes == [(3, 17, 4)]
+    assert seen_shapes == [(3, 16, 4)]
     assert final.best_score.shape == (3,)
-    err = np.abs(np.asarray(final.theta) - optima)
+    theta = np.asarray(final.theta)
+    err = np.abs(theta[:2] - optima[:2])
     assert np.all(err <= 2 * np.asarray(cfg.epsilon)), err
-
-
-def test_iteration_traces_once():
-    cfg = config(num_policies=4)
-    obj = quadratic(OPTIMUM)
-
-    @jax.jit
-    @chex.assert_max_traces(n=1)
-    def step(state):
-        return pg_iteration(state, cfg, obj)
-
-    state = pg_init(jax.random.PRNGKey(0), jnp.zeros(4), cfg)
-    for _ in range(4):
-        state, _ = step(state)
-    assert int(state.iteration) == 4
-    chex.assert_tree_all_finite(state)
+    assert theta[2, 0] == np.float32(0.4) and theta[2, 2] == np.float32(-0.2)
+    np.testing.assert_allclose(theta[2, [1, 3]], optima[2, [1, 3]], atol=2 * max(cfg.epsilon))
+    evaluated = np.asarray(info["aux"])  # every policy ever evaluated lies within the bounds
+    assert np.all(evaluated >= np.float32(cfg.lower)) and np.all(evaluated <= np.float32(cfg.upper))
 
 
 @pytest.mark.parametrize(

@@ -9,6 +9,7 @@ from aibojax.learn.pg import (
     normalize,
     pg_init,
     pg_iteration,
+    pg_iterations,
     pg_run,
     sample_perturbations,
 )
@@ -24,6 +25,7 @@ __all__ = [
     "normalize",
     "pg_init",
     "pg_iteration",
+    "pg_iterations",
     "pg_run",
     "sample_perturbations",
 ]

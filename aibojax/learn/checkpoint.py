@@ -45,6 +45,11 @@ class TrainingCheckpoints:
         self.directory = os.path.abspath(directory)
         self._manager = ocp.CheckpointManager(
             self.directory,
+            # Named handlers let a fresh manager read a step's metadata before restoring.
+            item_handlers={
+                "state": ocp.StandardCheckpointHandler(),
+                "metadata": ocp.JsonCheckpointHandler(),
+            },
             options=ocp.CheckpointManagerOptions(
                 preservation_policy=ocp.checkpoint_managers.LatestN(keep),
                 enable_async_checkpointing=False,
@@ -90,19 +95,22 @@ class TrainingCheckpoints:
             raise CheckpointError(
                 f"{self.directory}: no checkpoint for step {step} (have {self.all_steps()})"
             )
-        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, like)
-        try:
-            restored = manager.restore(
-                step,
-                args=ocp.args.Composite(
-                    state=ocp.args.StandardRestore(abstract),
-                    metadata=ocp.args.JsonRestore(),
-                ),
-            )
-        except (ValueError, KeyError, TypeError) as e:
+        # Compare before reading: a failed orbax read leaves its coroutines dangling.
+        stored, wanted = _leaf_specs(manager.item_metadata(step)["state"]), _leaf_specs(like)
+        if stored != wanted:
+            diff = sorted(set(stored.items()) ^ set(wanted.items()), key=str)[0]
             raise CheckpointError(
-                f"{self.directory}: step {step} does not match the given state template: {e}"
-            ) from e
+                f"{self.directory}: step {step} does not match the given state template "
+                f"(first difference at leaf {'/'.join(map(str, diff[0]))}: stored "
+                f"{stored.get(diff[0], 'nothing')}, template {wanted.get(diff[0], 'nothing')})"
+            )
+        abstract = jax.tree.map(ocp.utils.to_shape_dtype_struct, like)
+        restored = manager.restore(
+            step,
+            args=ocp.args.Composite(
+                state=ocp.args.StandardRestore(abstract), metadata=ocp.args.JsonRestore()
+            ),
+        )
         return restored.state, dict(restored.metadata)
 
     def close(self) -> None:
@@ -113,6 +121,19 @@ class TrainingCheckpoints:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _leaf_specs(tree: Any) -> dict[tuple, tuple[tuple[int, ...], str]]:
+    """``{path: (shape, dtype)}`` of the array leaves, with paths as plain names/indices.
+
+    Orbax's stored metadata names dataclass fields and tuple items as dict keys, a live
+    pytree as attributes and sequence indices; both reduce to the same plain path.
+    """
+    specs = {}
+    for path, leaf in jax.tree_util.tree_flatten_with_path(tree)[0]:
+        plain = tuple(getattr(k, "name", getattr(k, "key", getattr(k, "idx", k))) for k in path)
+        specs[tuple(str(p) for p in plain)] = (tuple(leaf.shape), str(np.dtype(leaf.dtype)))
+    return specs
 
 
 def latest_step(directory: str | os.PathLike) -> int | None:

@@ -39,8 +39,9 @@ cell, and both optimizers are elementwise. Equivalently one may ``jax.vmap`` ``p
 over cells with an objective over ``(t + 1, D)``; the batched form exists so that the
 objective sees every cell at once (one env call instead of ``C`` vmapped ones).
 
-Everything here is pure: ``pg_iteration`` is jittable with ``config`` and ``objective``
-closed over, and ``pg_run`` is a function of a key, so several seeds ``jax.vmap``.
+Everything here is pure: ``pg_iteration`` (one iteration) and ``pg_iterations`` (a
+``lax.scan`` of them, for chunks between checkpoints) are jittable with ``config`` and
+``objective`` closed over, and ``pg_run`` is a function of a key, so seeds ``jax.vmap``.
 """
 
 from __future__ import annotations
@@ -253,6 +254,22 @@ def pg_iteration(state: PGState, config: PGConfig, objective: Objective) -> tupl
     return new_state, info
 
 
+def pg_iterations(
+    state: PGState, config: PGConfig, objective: Objective, num_iterations: int
+) -> tuple[PGState, dict]:
+    """``num_iterations`` iterations from ``state`` under ``lax.scan``.
+
+    For training in chunks with a checkpoint between them. Returns the final state and the
+    per-iteration diagnostics of ``pg_iteration`` stacked along a leading
+    ``(num_iterations,)`` axis.
+    """
+
+    def body(s: PGState, _: None) -> tuple[PGState, dict]:
+        return pg_iteration(s, config, objective)
+
+    return jax.lax.scan(body, state, None, length=num_iterations)
+
+
 def pg_run(
     key: jax.Array,
     init_theta: jax.Array,
@@ -260,15 +277,9 @@ def pg_run(
     objective: Objective,
     num_iterations: int,
 ) -> tuple[PGState, dict]:
-    """``num_iterations`` iterations from ``pg_init(key, init_theta)`` under ``lax.scan``.
+    """A whole run: ``pg_iterations`` from ``pg_init(key, init_theta, config)``.
 
     A pure function of ``key`` (and ``init_theta``): ``jax.vmap`` it over keys for several
-    seeds. Returns the final state and the per-iteration diagnostics of ``pg_iteration``
-    stacked along a leading ``(num_iterations,)`` axis.
+    seeds, or over keys and per-cell objective data for cells.
     """
-    state = pg_init(key, init_theta, config)
-
-    def body(s: PGState, _: None) -> tuple[PGState, dict]:
-        return pg_iteration(s, config, objective)
-
-    return jax.lax.scan(body, state, None, length=num_iterations)
+    return pg_iterations(pg_init(key, init_theta, config), config, objective, num_iterations)
