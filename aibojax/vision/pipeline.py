@@ -1,0 +1,223 @@
+"""Frame -> percepts: the whole vision pipeline, and its calibration from rendered frames.
+
+``perceive(image, pose, tables)`` is pure and unbatched; ``perceive_batch`` vmaps and
+jits it after checking inputs on the host (shape, dtype, finite poses) so bad input
+gets a clear ``ValueError`` instead of a JAX traceback. Stages (seed Figure 4-1):
+distortion correction -> colour classification -> blobs -> objects, and line detection
+on the classified image.
+
+``calibrate`` does the offline part: fit the distortion from rendered uniform pages,
+then learn the colour classes from distortion-corrected rendered frames under
+randomized lighting, labelled by the renderer's truth, and build the LUT.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from aibojax.config import in_range, non_negative, positive
+from aibojax.vision import blobs as blobslib
+from aibojax.vision import camera, colors, distortion, lines, objects, render
+
+
+@dataclasses.dataclass(frozen=True)
+class VisionConfig:
+    """Job config of calibration and evaluation (``configs/vision.yaml``)."""
+
+    seed: int = 0
+    pages: int = dataclasses.field(default=12, metadata=in_range(2, 256))
+    train_frames: int = dataclasses.field(default=64, metadata=positive())
+    eval_frames: int = dataclasses.field(default=256, metadata=positive())
+    batch: int = dataclasses.field(default=32, metadata=positive())
+    train_pixels: int = dataclasses.field(default=200_000, metadata=positive())
+    margin: float = dataclasses.field(default=0.05, metadata=non_negative())
+    noise_sigma: float = dataclasses.field(default=2.0, metadata=non_negative())
+    alpha: tuple[float, ...] = (-1.2e-5, -6.0e-6, -8.0e-6)
+    beta: tuple[float, ...] = (1.0e-3, 9.0e-4, 1.2e-3)
+    gain_min: float = dataclasses.field(default=0.75, metadata=positive())
+    gain_max: float = dataclasses.field(default=1.25, metadata=positive())
+    blob_min_area: int = dataclasses.field(default=4, metadata=positive())
+    blob_min_density: float = dataclasses.field(default=0.2, metadata=in_range(0.0, 1.0))
+    max_label_iters: int = dataclasses.field(default=256, metadata=positive())
+
+    def __post_init__(self):
+        from aibojax.config import ConfigError
+
+        for key in ("alpha", "beta"):
+            if len(getattr(self, key)) != 3:
+                raise ConfigError(f"config key '{key}': expected 3 numbers (Y, Cb, Cr)")
+        if self.gain_max < self.gain_min:
+            raise ConfigError(f"config key 'gain_max' = {self.gain_max}: must be >= gain_min")
+
+
+@struct.dataclass
+class VisionTables:
+    """What the robot loads: distortion tables and the (128, 128, 128) uint8 colour LUT."""
+
+    distortion: distortion.DistortionTables
+    lut: jnp.ndarray
+
+
+@struct.dataclass
+class PipelineParams:
+    """Thresholds of the run-time pipeline."""
+
+    blob_min_area: int = struct.field(pytree_node=False, default=4)
+    blob_min_density: float = struct.field(pytree_node=False, default=0.2)
+    max_label_iters: int = struct.field(pytree_node=False, default=256)
+    lines: lines.LineParams = lines.DEFAULT_LINE_PARAMS
+
+
+DEFAULT_PIPELINE = PipelineParams()
+
+
+@struct.dataclass
+class Percepts:
+    """Everything one frame shows, positions in the pose's frame (metres)."""
+
+    ball: objects.BallPercept
+    landmarks: objects.LandmarkPercepts
+    obstacles: objects.ObstaclePercepts
+    lines: lines.LinePercepts
+    labels_converged: jnp.ndarray
+
+
+@struct.dataclass
+class Stages:
+    """Intermediate images for debug views: corrected (H, W, 3) uint8, classes (H, W)
+    uint8, labels (H, W) int32, blobs."""
+
+    corrected: jnp.ndarray
+    classes: jnp.ndarray
+    labels: jnp.ndarray
+    blobs: blobslib.Blobs
+
+
+def perceive_stages(
+    image: jnp.ndarray,
+    pose: jnp.ndarray,
+    tables: VisionTables,
+    params: PipelineParams = DEFAULT_PIPELINE,
+    intr: camera.Intrinsics = camera.ERS7,
+) -> tuple[Percepts, Stages]:
+    """Run the pipeline on one (H, W, 3) uint8 YCbCr frame seen from a (4, 4) pose."""
+    corrected = distortion.correct(image, tables.distortion)
+    classes = colors.classify(corrected, tables.lut)
+    b, labels, converged = blobslib.form_blobs(
+        classes,
+        min_area=params.blob_min_area,
+        min_density=params.blob_min_density,
+        max_iters=params.max_label_iters,
+    )
+    percepts = Percepts(
+        ball=objects.recognise_ball(b, labels, pose, intr=intr),
+        landmarks=objects.recognise_landmarks(b, pose, intr=intr),
+        obstacles=objects.recognise_obstacles(b, pose, intr=intr),
+        lines=lines.detect_lines(classes, pose, params.lines, intr),
+        labels_converged=converged,
+    )
+    return percepts, Stages(corrected=corrected, classes=classes, labels=labels, blobs=b)
+
+
+def perceive(
+    image: jnp.ndarray,
+    pose: jnp.ndarray,
+    tables: VisionTables,
+    params: PipelineParams = DEFAULT_PIPELINE,
+) -> Percepts:
+    """Percepts of one frame (see ``perceive_stages``)."""
+    return perceive_stages(image, pose, tables, params)[0]
+
+
+@functools.partial(jax.jit, static_argnames="params")
+def _perceive_batch(images, poses, tables, params):
+    return jax.vmap(perceive, in_axes=(0, 0, None, None))(images, poses, tables, params)
+
+
+def check_inputs(images, poses, intr: camera.Intrinsics = camera.ERS7) -> None:
+    """Raise ValueError naming the problem for malformed images or poses (host side)."""
+    shape = getattr(images, "shape", None)
+    dtype = getattr(images, "dtype", None)
+    want = (intr.height, intr.width, 3)
+    if shape is None or len(shape) != 4 or tuple(shape[1:]) != want:
+        raise ValueError(f"images: expected shape (B, {want[0]}, {want[1]}, 3), got {shape}")
+    if dtype != np.uint8:
+        raise ValueError(f"images: expected dtype uint8 (YCbCr), got {dtype}")
+    camera.check_pose(poses)
+    if np.shape(poses)[0] != shape[0]:
+        raise ValueError(f"poses: {np.shape(poses)[0]} poses for {shape[0]} images")
+
+
+def perceive_batch(
+    images, poses, tables: VisionTables, params: PipelineParams = DEFAULT_PIPELINE
+) -> Percepts:
+    """Percepts of (B, H, W, 3) uint8 frames seen from (B, 4, 4) poses, jitted."""
+    check_inputs(images, poses)
+    return _perceive_batch(jnp.asarray(images), jnp.asarray(poses, jnp.float32), tables, params)
+
+
+def pipeline_params(cfg: VisionConfig) -> PipelineParams:
+    """Run-time thresholds from the job config."""
+    return PipelineParams(
+        blob_min_area=cfg.blob_min_area,
+        blob_min_density=cfg.blob_min_density,
+        max_label_iters=cfg.max_label_iters,
+    )
+
+
+def render_params(cfg: VisionConfig) -> render.RenderParams:
+    """The rendered camera's colour response from the job config."""
+    return render.default_render_params(cfg.alpha, cfg.beta, cfg.noise_sigma)
+
+
+@functools.partial(jax.jit, static_argnums=(0, 1))
+def _frames(batch: int, gain_range: tuple, params, key):
+    k_scene, k_render = jax.random.split(key)
+    scene_fn = functools.partial(render.random_scene, gain_range=gain_range)
+    scenes = jax.vmap(scene_fn)(jax.random.split(k_scene, batch))
+    return scenes, render.render_batch(scenes, params, jax.random.split(k_render, batch))
+
+
+def render_frames(cfg: VisionConfig, params: render.RenderParams, key, n: int):
+    """``n`` random frames in batches of ``cfg.batch``: (scenes, frames) with leading n."""
+    out = [
+        _frames(cfg.batch, (cfg.gain_min, cfg.gain_max), params, k)
+        for k in jax.random.split(key, -(-n // cfg.batch))
+    ]
+    return jax.tree.map(lambda *x: jnp.concatenate(x)[:n], *out)
+
+
+@struct.dataclass
+class Calibration:
+    distortion_model: distortion.DistortionModel
+    color_model: colors.ColorModel
+    tables: VisionTables
+
+
+def calibrate(cfg: VisionConfig, params: render.RenderParams, key) -> Calibration:
+    """Fit distortion from pages and learn the LUT from corrected, labelled frames."""
+    k_pages, k_noise, k_frames, k_pick = jax.random.split(key, 4)
+    page_colours = jax.random.uniform(
+        k_pages,
+        (cfg.pages, 3),
+        minval=jnp.array([50.0, 60, 60]),
+        maxval=jnp.array([200.0, 196, 196]),
+    )
+    pages = jax.jit(jax.vmap(render.render_page, in_axes=(0, None, 0)))(
+        page_colours, params, jax.random.split(k_noise, cfg.pages)
+    )
+    dmodel = distortion.fit_distortion(pages)
+    dtables = distortion.build_tables(dmodel)
+    _, frames = render_frames(cfg, params, k_frames, cfg.train_frames)
+    corrected = jax.jit(jax.vmap(distortion.correct, in_axes=(0, None)))(frames.image, dtables)
+    pix, lab = corrected.reshape(-1, 3), frames.truth.classes.reshape(-1)
+    pick = jax.random.choice(k_pick, pix.shape[0], (min(cfg.train_pixels, pix.shape[0]),), False)
+    cmodel = colors.learn_color_model(pix[pick], lab[pick])
+    lut = jax.jit(colors.build_lut)(cmodel, cfg.margin)
+    return Calibration(dmodel, cmodel, VisionTables(distortion=dtables, lut=lut))
