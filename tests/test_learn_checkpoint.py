@@ -108,6 +108,9 @@ def test_save_restore_keep_and_errors(tmp_path):
             ckpt.restore(like=wrong)
         with pytest.raises(ValueError, match="step = -1"):
             ckpt.save(-1, state)
+        with pytest.raises(ValueError, match="metadata must be JSON-able"):
+            ckpt.save(6, state, {"score": float("nan")})
+        assert ckpt.all_steps() == [3, 4, 5]
     # A half-written step left by a killed save is not a checkpoint.
     (tmp_path / "ck" / "6.orbax-checkpoint-tmp-123").mkdir()
     assert latest_step(tmp_path / "ck") == 5

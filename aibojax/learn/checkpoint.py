@@ -13,6 +13,7 @@ are short and a resume must never find a step that is announced but not on disk.
 
 from __future__ import annotations
 
+import json
 import os
 from typing import Any
 
@@ -58,14 +59,22 @@ class TrainingCheckpoints:
         )
 
     def save(self, step: int, state: Any, metadata: dict | None = None) -> None:
-        """Write ``state`` (pytree of arrays) and ``metadata`` (JSON-able dict) as ``step``."""
+        """Write ``state`` (pytree of arrays) and ``metadata`` (JSON-able dict) as ``step``.
+
+        PRNG keys in ``state`` must be raw ``uint32`` arrays (``PGState`` stores them so).
+        """
         if not isinstance(step, (int, np.integer)) or step < 0:
             raise ValueError(f"step = {step!r}: must be a non-negative integer")
+        metadata = dict(metadata or {})
+        try:
+            json.dumps(metadata, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"checkpoint metadata must be JSON-able, finite: {e}") from None
         self._manager.save(
             int(step),
             args=ocp.args.Composite(
                 state=ocp.args.StandardSave(state),
-                metadata=ocp.args.JsonSave(dict(metadata or {})),
+                metadata=ocp.args.JsonSave(metadata),
             ),
             force=True,
         )
