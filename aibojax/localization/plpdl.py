@@ -1,0 +1,261 @@
+"""Piecewise Linear Probability Distribution Localization (PLPDL, seed 5.2-5.4).
+
+The belief is three independent piecewise-linear densities, over x, y (metres) and
+the heading theta (radians, circular), each with ``capacity`` break points.
+
+Movement update: x' = x + dX, y' = y + dY, theta' = theta + dTheta, each a
+convolution with a triangular density of the odometry increment. The increment is
+measured in the robot frame and must be carried into the field frame, which needs the
+heading; independence forbids carrying the heading's density into x and y, so the
+rotation uses the heading of the main cluster, and the heading's spread enters
+first-order as extra translation noise (step length times heading std, on both axes).
+A belief that holds two headings (a symmetric mistake) moves both x, y hypotheses with
+the main heading: this is the price of the independent-density model.
+
+Sensor update (seed 5-6): per-variable sensor densities, mixtures of triangles at the
+coordinates that the percepts imply, are mixed in with belief p:
+- full poses from landmark pairs and from corners (``observation.pose_hypotheses``);
+- x, y from one landmark given the heading estimate, and the heading from one
+  landmark given the position estimate;
+- x (or y) from one line given the heading (every field line is axis-aligned).
+Each implied value is weighted by how well it agrees with the current densities plus
+a floor, so ambiguous percepts keep every match alive.
+
+Sensor resetting (Lenser & Veloso): when a main cluster's spread passes its threshold
+the state raises ``request_sensing`` (the seed's 5.4 flowchart asks vision for more)
+and, as soon as the percepts fix a full pose, the densities are reseeded from the
+percepts alone. The same happens after ``kidnap_frames`` consecutive frames whose
+percepts are unlikely at the estimate (mean likelihood per percept below
+``srl_threshold``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from aibojax.localization import pwl
+from aibojax.localization.observation import (
+    FieldFeatures,
+    Percepts,
+    log_likelihood,
+    num_seen,
+    pose_hypotheses,
+    range_bearing,
+    sanitize_percepts,
+)
+from aibojax.localization.params import LocalizationParams, odometry_noise
+from aibojax.localization.pwl import PWL, wrap_angle
+
+SQRT6 = math.sqrt(6.0)
+FLOOR = 0.05  # weight kept by implied values that disagree with the belief
+TOP_K = 12  # implied values kept per variable and frame
+MIN_CLUSTER_MASS = 0.6  # a main cluster with less is ambiguous (e.g. symmetric modes)
+
+
+@dataclasses.dataclass(frozen=True)
+class PLPDLConfig:
+    """Static sizes: break points per density, pruning area, convolution refinement."""
+
+    capacity: int = 32
+    prune_area: float = 1e-4
+    subdivide: int = 2
+
+
+@struct.dataclass
+class PLPDLState:
+    """x, y: linear PWL (capacity,) metres; theta: circular PWL (capacity,) radians.
+
+    request_sensing: () bool, the seed's "more sensor data" flag.
+    mismatch: () float32, consecutive frames whose percepts are unlikely at the estimate.
+    conv_error: () float32, L1 error of the last movement update (sum over x, y, theta).
+    """
+
+    x: PWL
+    y: PWL
+    theta: PWL
+    params: LocalizationParams
+    request_sensing: jax.Array
+    mismatch: jax.Array
+    conv_error: jax.Array
+
+
+def init(key: jax.Array, params: LocalizationParams, cfg: PLPDLConfig,
+         features: FieldFeatures, pose: jax.Array | None = None,
+         sigma: float = 0.1) -> PLPDLState:
+    """Uniform over the carpet and all headings, or triangles at ``pose`` (3,)."""
+    del key
+    n = cfg.capacity
+    if pose is None:
+        x = pwl.uniform(-features.carpet[0], features.carpet[0], n)
+        y = pwl.uniform(-features.carpet[1], features.carpet[1], n)
+        th = pwl.uniform_circular(n)
+    else:
+        pose = jnp.asarray(pose, jnp.float32)
+        h = jnp.float32(SQRT6 * sigma)
+        x, y = pwl.triangle(pose[0], h, n), pwl.triangle(pose[1], h, n)
+        th = pwl.sum_of_triangles(pose[2:3], h[None], jnp.ones(1), n, circular=True)
+    return PLPDLState(x, y, th, params, jnp.bool_(pose is None), jnp.float32(0.0),
+                      jnp.float32(0.0))
+
+
+def _clusters(state: PLPDLState):
+    """Main-cluster (mass (3,), mean (3,), std (3,)) of the x, y and theta densities."""
+    parts = [pwl.main_cluster(d) for d in (state.x, state.y, state.theta)]
+    return tuple(jnp.stack(v) for v in zip(*parts, strict=True))
+
+
+def estimate(state: PLPDLState):
+    """(pose (3,), uncertainty (3,)): main-cluster means and stds of x, y, theta."""
+    _, mean, std = _clusters(state)
+    return mean, std
+
+
+def _too_spread(state: PLPDLState) -> jax.Array:
+    """The seed's threshold test: a main cluster too wide, or holding too little mass."""
+    mass, _, std = _clusters(state)
+    prm = state.params
+    return ((jnp.maximum(std[0], std[1]) > prm.reset_spread_xy)
+            | (std[2] > prm.reset_spread_theta) | (jnp.min(mass) < MIN_CLUSTER_MASS))
+
+
+def motion_update(state: PLPDLState, odometry: jax.Array, key: jax.Array,
+                  cfg: PLPDLConfig) -> PLPDLState:
+    """Convolve each density with its odometry increment (see the module docstring).
+
+    odometry: (3,) (dx, dy, dtheta) in the robot frame, metres and radians.
+    """
+    del key
+    odo, sig = odometry_noise(odometry, state.params)
+    pose, spread = estimate(state)
+    c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
+    dx = c * odo[0] - s * odo[1]
+    dy = s * odo[0] + c * odo[1]
+    s_xy = jnp.hypot(sig[0], jnp.hypot(odo[0], odo[1]) * jnp.minimum(spread[2], 1.0))
+
+    def move(d, delta, sd):
+        return pwl.convolve(d, pwl.triangle(delta, SQRT6 * sd, 3), cfg.prune_area, cfg.subdivide)
+
+    x, ex = move(state.x, dx, s_xy)
+    y, ey = move(state.y, dy, s_xy)
+    th, et = move(state.theta, odo[2], sig[2])
+    return state.replace(x=x, y=y, theta=th, conv_error=ex + ey + et)
+
+
+def _agreement(d: PWL, v: jax.Array) -> jax.Array:
+    """Density of d at values v, scaled so the largest is 1; FLOOR added."""
+    q = pwl.evaluate(d, v)
+    return FLOOR + q / jnp.maximum(jnp.max(d.ys), 1e-30)
+
+
+def _sensor_density(centers, sigmas, weights, cfg: PLPDLConfig, circular: bool):
+    """Top-K weighted triangles as a PWL, and whether any weight was positive."""
+    w, i = jax.lax.top_k(weights, TOP_K)
+    d = pwl.sum_of_triangles(centers[i], SQRT6 * sigmas[i], w, cfg.capacity, circular,
+                             cfg.prune_area)
+    return d, jnp.sum(w) > 0
+
+
+def _implied_values(state: PLPDLState, p: Percepts, features: FieldFeatures):
+    """Per-variable implied values: (x, y, theta) each as (centers, sigmas, weights)."""
+    prm = state.params
+    pose, spread = estimate(state)
+    sb = prm.obs_sigma_bearing
+    # values conditioned on the estimate are only as good as it is: use them when the
+    # conditioning variables are well known (half the reset thresholds)
+    heading_known = spread[2] < 0.5 * prm.reset_spread_theta
+    position_known = jnp.maximum(spread[0], spread[1]) < 0.5 * prm.reset_spread_xy
+
+    # full poses, weighted by geometry and by agreement with the belief
+    hyp = pose_hypotheses(p, features, prm)
+    agree = (_agreement(state.x, hyp.pose[:, 0]) * _agreement(state.y, hyp.pose[:, 1])
+             * _agreement(state.theta, hyp.pose[:, 2]))
+    w_full = hyp.weight * agree
+
+    # one landmark: position given the heading, heading given the position
+    cand = features.landmark_xy[p.lm_kind]  # (L, 2, 2)
+    ok = p.lm_valid[:, None] & features.landmark_mask[p.lm_kind]
+    ang = pose[2] + p.lm_bearing[:, None]
+    pos = cand - p.lm_dist[:, None, None] * jnp.stack([jnp.cos(ang), jnp.sin(ang)], -1)
+    s_pos = (prm.obs_sigma_dist_abs + prm.obs_sigma_dist_rel * p.lm_dist
+             + p.lm_dist * (sb + spread[2]))[:, None] * jnp.ones(ok.shape)
+    w_pos = ok * heading_known * _agreement(state.x, pos[..., 0]) * _agreement(state.y, pos[..., 1])
+    d_lm, b_lm = range_bearing(pose, cand)
+    head = wrap_angle(b_lm + pose[2] - p.lm_bearing[:, None])
+    s_head = sb + jnp.hypot(spread[0], spread[1]) / jnp.maximum(d_lm, 0.3)
+    w_head = ok * position_known * _agreement(state.theta, head)
+
+    # one line: the coordinate across it, given the heading
+    t = features.line_b - features.line_a
+    vertical = jnp.abs(t[:, 0]) < jnp.abs(t[:, 1])  # normal along x
+    phi = pose[2] + p.line_bearing[:, None]  # field direction of the line's foot
+    foot = p.line_dist[:, None] * jnp.where(vertical, jnp.cos(phi), jnp.sin(phi))
+    coord = jnp.where(vertical, features.line_a[:, 0], features.line_a[:, 1]) - foot
+    across = jnp.where(vertical, jnp.abs(jnp.cos(phi)), jnp.abs(jnp.sin(phi)))
+    mis = jnp.arccos(jnp.clip(across, 0.0, 1.0))
+    s_line = jnp.broadcast_to(
+        (prm.obs_sigma_dist_abs + prm.obs_sigma_dist_rel * p.line_dist)[:, None], coord.shape)
+    w_line = p.line_valid[:, None] * heading_known * jnp.exp(
+        -0.5 * (mis / (sb + spread[2])) ** 2)
+    w_line_x = w_line * vertical * _agreement(state.x, coord)
+    w_line_y = w_line * ~vertical * _agreement(state.y, coord)
+
+    def cat(*a):
+        return jnp.concatenate([jnp.reshape(v, -1) for v in a])
+
+    xs = (cat(hyp.pose[:, 0], pos[..., 0], coord), cat(hyp.sigma[:, 0], s_pos, s_line),
+          cat(w_full, w_pos, w_line_x))
+    ys = (cat(hyp.pose[:, 1], pos[..., 1], coord), cat(hyp.sigma[:, 1], s_pos, s_line),
+          cat(w_full, w_pos, w_line_y))
+    ts = (cat(hyp.pose[:, 2], head), cat(hyp.sigma[:, 2], s_head), cat(w_full, w_head))
+    return xs, ys, ts, hyp, pose, spread
+
+
+def sensor_update(state: PLPDLState, percepts: Percepts, key: jax.Array,
+                  cfg: PLPDLConfig, features: FieldFeatures) -> PLPDLState:
+    """Mix the percepts' per-variable densities in with belief p (seed 5-6), or reset.
+
+    An empty (or all-invalid) percept set leaves the densities unchanged.
+    """
+    del key
+    prm = state.params
+    p = sanitize_percepts(percepts)
+    xs, ys, ts, hyp, pose, _ = _implied_values(state, p, features)
+    # kidnap evidence (Lenser & Veloso): the percepts are unlikely at the estimate
+    has_full = jnp.max(hyp.weight) > 0.5
+    seen = num_seen(p)
+    per_percept = jnp.exp(log_likelihood(pose, p, features, prm) / jnp.maximum(seen, 1))
+    bad = (seen > 0) & (per_percept < prm.srl_threshold)
+    mismatch = jnp.where(bad, state.mismatch + 1, jnp.where(seen > 0, 0.0, state.mismatch))
+    kidnapped = has_full & (mismatch >= prm.kidnap_frames)
+
+    # A belief too spread to trust is replaced (p = 1) by what the percepts imply,
+    # still weighted by agreement with it; after a kidnap, by the percepts alone.
+    reset = has_full & _too_spread(state)
+    belief = jnp.where(reset | kidnapped, 1.0, jnp.clip(prm.belief, 0.0, 1.0))
+    w_full = jnp.where(kidnapped, hyp.weight, xs[2][: hyp.weight.shape[0]])
+    keep = ~kidnapped  # a kidnap drops the partial (belief-conditioned) values too
+
+    def weights(w):
+        n = hyp.weight.shape[0]
+        return jnp.concatenate([w_full, w[n:] * keep])
+
+    sx, has_x = _sensor_density(xs[0], xs[1], weights(xs[2]), cfg, False)
+    sy, has_y = _sensor_density(ys[0], ys[1], weights(ys[2]), cfg, False)
+    st, has_t = _sensor_density(ts[0], ts[1], weights(ts[2]), cfg, True)
+    new = state.replace(
+        x=pwl.mixture(state.x, sx, belief * has_x, cfg.prune_area),
+        y=pwl.mixture(state.y, sy, belief * has_y, cfg.prune_area),
+        theta=pwl.mixture(state.theta, st, belief * has_t, cfg.prune_area),
+        mismatch=jnp.where(kidnapped, 0.0, mismatch))
+    return new.replace(request_sensing=_too_spread(new))
+
+
+def memory_bytes(cfg: PLPDLConfig) -> int:
+    """Bytes of belief per robot: three densities of capacity points (x, y float32)
+    and a count, plus the three flags/counters."""
+    return 3 * (2 * 4 * cfg.capacity + 4) + 3 * 4
