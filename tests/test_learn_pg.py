@@ -9,6 +9,7 @@ import pytest
 from aibojax.config import ConfigError, load_config
 from aibojax.learn import (
     PGConfig,
+    average_over_worlds,
     estimate_adjustment,
     normalize,
     pg_init,
@@ -26,13 +27,22 @@ def config(**kw) -> PGConfig:
     return PGConfig(**{**base, **kw})
 
 
+def world_offset(key):
+    """A world's random offset in [0, 1) straight from its raw key's bits (no threefry)."""
+    return key[0].astype(jnp.float32) / 2.0**32
+
+
 def quadratic(optimum, noise=0.0):
-    """Objective over thetas (..., P, D): mean over k worlds of -|theta - optimum|^2 + noise."""
+    """Objective: mean over k worlds of -|theta - optimum|^2 + noise * U(-0.5, 0.5).
+
+    Its aux is the evaluated thetas (..., P, D). ``optimum`` (D,) or, for cells, (C, 1, D).
+    """
 
     def objective(thetas, key):
-        world_noise = noise * jax.random.normal(key, (NUM_WORLDS,) + thetas.shape[:-1])
-        per_world = -jnp.sum((thetas - optimum) ** 2, axis=-1) + world_noise
-        return per_world.mean(axis=0), thetas
+        per_world = jax.vmap(world_offset)(jax.random.split(key, NUM_WORLDS * thetas[..., 0].size))
+        offsets = per_world.reshape(thetas.shape[:-1] + (NUM_WORLDS,)) - 0.5
+        score = -jnp.sum((thetas - optimum) ** 2, axis=-1) + noise * offsets.mean(-1)
+        return score, thetas
 
     return objective
 
@@ -62,6 +72,30 @@ def test_adjustment_matches_reference(t):
     np.testing.assert_allclose(np.asarray(got), want, rtol=1e-5, atol=1e-6)
     if t == 40:  # with many policies every group is filled, and the zero rule fires somewhere
         assert np.count_nonzero(want) > 0
+
+
+@pytest.mark.parametrize("common", [True, False])
+def test_average_over_worlds_matches_explicit_loop(common):
+    def evaluate(theta, key):  # one policy in one world: score and the world it met
+        offset = world_offset(key)
+        return -jnp.sum(theta**2) + offset, offset
+
+    objective = jax.jit(average_over_worlds(evaluate, num_worlds=5, common_worlds=common))
+    thetas = jnp.arange(2 * 3 * 4, dtype=jnp.float32).reshape(2, 3, 4) / 10
+    key = jax.random.PRNGKey(9)
+    scores, offsets = objective(thetas, key)
+    assert scores.shape == (2, 3) and offsets.shape == (2, 3, 5)
+    if common:
+        world_keys = np.asarray(jax.random.split(key, 5))
+        want_offsets = np.broadcast_to(world_keys[:, 0] / 2.0**32, (2, 3, 5))
+    else:
+        world_keys = np.asarray(jax.random.split(key, (6, 5)))
+        want_offsets = (world_keys[..., 0] / 2.0**32).reshape(2, 3, 5)
+    np.testing.assert_allclose(np.asarray(offsets), want_offsets, rtol=1e-6)
+    want = -np.sum(np.asarray(thetas, np.float64) ** 2, -1) + want_offsets.mean(-1)
+    np.testing.assert_allclose(np.asarray(scores), want, rtol=1e-5)
+    with pytest.raises(ValueError, match="num_worlds = 0"):
+        average_over_worlds(evaluate, 0)
 
 
 def test_normalize_unit_length_and_zero_safe():
@@ -144,7 +178,7 @@ def test_converges_on_noisy_quadratic(optimizer):
     # Step lengths of 0.25 eps bound the residual oscillation around the optimum.
     cfg = config(num_policies=16, step_size=0.25, optimizer=optimizer)
     final, info = jax.jit(
-        lambda k: pg_run(k, jnp.zeros(4), cfg, quadratic(OPTIMUM, noise=1e-4), 150)
+        lambda k: pg_run(k, jnp.zeros(4), cfg, quadratic(OPTIMUM, noise=0.1), 150)  # score sd ~0.01
     )(jax.random.PRNGKey(0))
     err = np.abs(np.asarray(final.theta) - OPTIMUM)
     assert np.all(err <= 2 * np.asarray(cfg.epsilon)), err
@@ -180,7 +214,7 @@ def test_cells_learn_independent_optima_within_bounds():
 
     def objective(thetas, key):  # (C, t + 1, D) -> (C, t + 1), one batched evaluation
         seen_shapes.append(thetas.shape)
-        return quadratic(optima[:, None, :])(thetas, key)[0], thetas
+        return quadratic(optima[:, None, :])(thetas, key)
 
     final, info = jax.jit(lambda k: pg_run(k, jnp.zeros((3, 4)), cfg, objective, 150))(
         jax.random.PRNGKey(4)

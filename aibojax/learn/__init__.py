@@ -4,6 +4,7 @@ from aibojax.learn.checkpoint import CheckpointError, TrainingCheckpoints, lates
 from aibojax.learn.pg import (
     PGConfig,
     PGState,
+    average_over_worlds,
     estimate_adjustment,
     make_optimizer,
     normalize,
@@ -19,6 +20,7 @@ __all__ = [
     "PGConfig",
     "PGState",
     "TrainingCheckpoints",
+    "average_over_worlds",
     "estimate_adjustment",
     "latest_step",
     "make_optimizer",

@@ -131,6 +131,38 @@ def make_optimizer(config: PGConfig) -> optax.GradientTransformation:
     return optax.sgd(config.step_size)
 
 
+def average_over_worlds(
+    evaluate: Callable[[jax.Array, jax.Array], tuple[jax.Array, Any]],
+    num_worlds: int,
+    common_worlds: bool = True,
+) -> Objective:
+    """An objective that scores each policy by its mean over ``num_worlds`` worlds.
+
+    ``evaluate(theta (D,), world_key) -> (score () float32, aux)`` runs one policy in one
+    randomized world. The returned objective maps ``thetas (..., P, D)`` to scores
+    ``(..., P)`` and aux with leading ``(..., P, num_worlds)``, evaluating all policies x
+    worlds in one ``vmap``. With ``common_worlds`` every policy of a call meets the same
+    ``num_worlds`` worlds (common random numbers): the score differences the gradient is
+    made of then carry no world-to-world variance, only the policies' own.
+    """
+    if num_worlds < 1:
+        raise ValueError(f"num_worlds = {num_worlds!r}: must be >= 1")
+    per_world = jax.vmap(evaluate, in_axes=(None, 0))
+
+    def objective(thetas: jax.Array, key: jax.Array) -> tuple[jax.Array, Any]:
+        batch, d = thetas.shape[:-1], thetas.shape[-1]
+        flat = thetas.reshape(-1, d)
+        if common_worlds:
+            keys, key_axis = jax.random.split(key, num_worlds), None
+        else:
+            keys, key_axis = jax.random.split(key, (flat.shape[0], num_worlds)), 0
+        scores, aux = jax.vmap(per_world, in_axes=(0, key_axis))(flat, keys)
+        unflatten = lambda x: x.reshape(batch + x.shape[1:])  # noqa: E731
+        return unflatten(scores.mean(axis=-1)), jax.tree.map(unflatten, aux)
+
+    return objective
+
+
 def pg_init(key: jax.Array, init_theta: jax.Array, config: PGConfig) -> PGState:
     """Initial state for ``init_theta`` (D,) or (C, D) within the bounds of ``config``.
 
