@@ -9,10 +9,13 @@ import numpy as np
 from aibojax.comm.message import Inbox, empty_message
 from aibojax.world import model as wmlib
 
+# One compiled update for every test here; it must not retrace across them.
+integrate = jax.jit(chex.assert_max_traces(wmlib.integrate, n=1))
+
 
 def _inbox(**ball):
     m = jax.tree.map(lambda x: jnp.stack([x] * 3), empty_message())
-    m = m.replace(**ball) if ball else m
+    m = m.replace(**{k: jnp.asarray(v, getattr(m, k).dtype) for k, v in ball.items()})
     return Inbox(messages=m, received=jnp.array([True, False, False]),
                  mate_dead=jnp.zeros(3, bool))
 
@@ -42,7 +45,6 @@ def test_frames_match_rotation_matrix():
 
 def test_reliability_decays_and_ball_unused_after_10_s():
     wm = wmlib.init_world_model()
-    integrate = jax.jit(chex.assert_max_traces(wmlib.integrate, n=1))
     wm = integrate(wm, _percepts(2.0, [0, 0, 0], [1.0, 0.0], r=0.9), _inbox())
     r = [float(wmlib.reliability(wm, jnp.float32(t))[wmlib.BALL]) for t in (2.0, 7.0, 11.9)]
     np.testing.assert_allclose(r, [0.9, 0.45, 0.009], atol=1e-5)
@@ -58,9 +60,9 @@ def test_reliability_decays_and_ball_unused_after_10_s():
 def test_percept_goes_to_field_frame_and_velocity_is_estimated():
     wm = wmlib.init_world_model()
     pose = [1.0, 0.5, np.pi / 2]
-    wm = wmlib.integrate(wm, _percepts(0.0, pose, [1.0, 0.0]), _inbox())
+    wm = integrate(wm, _percepts(0.0, pose, [1.0, 0.0]), _inbox())
     np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), [1.0, 1.5], atol=1e-5)
-    wm = wmlib.integrate(wm, _percepts(0.1, pose, [1.1, 0.0]), _inbox())
+    wm = integrate(wm, _percepts(0.1, pose, [1.1, 0.0]), _inbox())
     np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), [1.0, 1.6], atol=1e-5)
     # 0.1 m in 0.1 s along +y, low-passed with gain 0.5 from rest.
     np.testing.assert_allclose(np.asarray(wm.vel[wmlib.BALL]), [0.0, 0.5], atol=1e-4)
@@ -77,7 +79,7 @@ def test_message_fills_an_unreliable_ball_but_not_a_fresh_one():
                     ball_reliability=jnp.full(3, 0.9), ball_time=jnp.full(3, 4.9),
                     pose=jnp.array([[1.0, 1.0, 0.0]] * 3), pose_reliability=jnp.full(3, 0.7),
                     sent_time=jnp.full(3, 5.0), role=jnp.array([2, 0, 0]))
-    got = wmlib.integrate(wm, _percepts(5.0, [0.0, 0.0, np.pi]), _inbox(**msg_ball))
+    got = integrate(wm, _percepts(5.0, [0.0, 0.0, np.pi]), _inbox(**msg_ball))
     np.testing.assert_allclose(np.asarray(got.abs[wmlib.BALL]), [2.0, -1.0])
     np.testing.assert_allclose(np.asarray(got.rel[wmlib.BALL]), [-2.0, 1.0], atol=1e-5)
     np.testing.assert_allclose(np.asarray(got.vel[wmlib.BALL]), [0.3, 0.0])
@@ -88,13 +90,13 @@ def test_message_fills_an_unreliable_ball_but_not_a_fresh_one():
     # Only teammate 0 was received: the other mate slots stay unknown.
     assert not np.asarray(wmlib.usable(got)[wmlib.MATES][1:]).any()
 
-    seen = wmlib.integrate(wm, _percepts(4.95, [0, 0, 0], [0.5, 0.0]), _inbox())
-    got = wmlib.integrate(seen, _percepts(5.0, [0, 0, 0]), _inbox(**msg_ball))
+    seen = integrate(wm, _percepts(4.95, [0, 0, 0], [0.5, 0.0]), _inbox())
+    got = integrate(seen, _percepts(5.0, [0, 0, 0]), _inbox(**msg_ball))
     np.testing.assert_allclose(np.asarray(got.abs[wmlib.BALL]), [0.5, 0.0])  # own eyes win
     # A dead teammate's message is ignored.
     dead = Inbox(messages=_inbox(**msg_ball).messages, received=jnp.ones(3, bool),
                  mate_dead=jnp.ones(3, bool))
-    got = wmlib.integrate(wm, _percepts(5.0, [0, 0, 0]), dead)
+    got = integrate(wm, _percepts(5.0, [0, 0, 0]), dead)
     assert not bool(wmlib.usable(got)[wmlib.BALL])
 
 
@@ -102,6 +104,6 @@ def test_integrate_vmaps_over_robots():
     wms = jax.tree.map(lambda x: jnp.stack([x] * 4), wmlib.init_world_model())
     per = jax.tree.map(lambda x: jnp.stack([x] * 4), _percepts(1.0, [0, 0, 0], [1.0, 0.0]))
     inb = jax.tree.map(lambda x: jnp.stack([x] * 4), _inbox())
-    out = jax.vmap(wmlib.integrate)(wms, per, inb)
+    out = jax.jit(jax.vmap(wmlib.integrate))(wms, per, inb)
     chex.assert_shape(out.abs, (4, wmlib.NUM_SLOTS, 2))
     chex.assert_tree_all_finite(out)

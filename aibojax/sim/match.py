@@ -53,11 +53,13 @@ class MatchParams:
     teams: StrategyParams with leading axis (2,), team 0 then team 1.
     seeds: (2,) uint32 per-team random seeds (random strategies).
     robot_off: (8,) bool robots switched off (they neither move nor send nor see).
+    channel: ChannelParams of the wireless channel (loss, bit errors, collision slots).
     """
 
     teams: pl.StrategyParams
     seeds: jnp.ndarray
     robot_off: jnp.ndarray
+    channel: chlib.ChannelParams
 
 
 @struct.dataclass
@@ -161,16 +163,31 @@ class MatchSimulator:
                              f"{self.num_ticks} ticks")
         self.trace_every = trace_every
         self.limits = walk_limits(cfg.robot)
-        c = cfg.comm
-        self.channel_params = chlib.channel_params(
-            c.loss_prob, c.bit_error_rate, c.num_slots, latency=c.latency)
-        self.probe_lead = probe_lead(c)
+        self.probe_lead = probe_lead(cfg.comm)
+
+    def params(self, team0: pl.StrategyParams, team1: pl.StrategyParams, seed: int = 0,
+               robot_off=None, **channel) -> MatchParams:
+        """MatchParams for one match; ``channel`` overrides the config's ``loss_prob``,
+        ``bit_error_rate`` or ``num_slots``."""
+        c = self.cfg.comm
+        ch = dict(loss_prob=c.loss_prob, bit_error_rate=c.bit_error_rate,
+                  num_slots=c.num_slots)
+        unknown = set(channel) - set(ch)
+        if unknown:
+            raise ValueError(f"unknown channel parameter {sorted(unknown)[0]!r}")
+        ch.update(channel)
+        teams = jax.tree.map(lambda a, b: jnp.stack([a, b]), team0, team1)
+        off = jnp.zeros(N, bool) if robot_off is None else jnp.asarray(robot_off, bool)
+        if off.shape != (N,):
+            raise ValueError(f"robot_off must have shape ({N},), got {off.shape}")
+        return MatchParams(
+            teams=teams, seeds=jnp.asarray([2 * seed, 2 * seed + 1], jnp.uint32),
+            robot_off=off, channel=chlib.channel_params(**ch, latency=c.latency))
 
     # -- state -------------------------------------------------------------------------
     def init(self, key: jax.Array, params: MatchParams) -> MatchState:
         """Kick-off of the first half by team 0; empty world models, all links alive."""
-        del params  # the initial state is the same for every strategy
-        k_loc, k_run = jax.random.split(key)
+        k_loc, k_run = jax.random.split(fast_key(key))
         poses = referee.kickoff_poses(jnp.int32(0), jnp.int32(0))
         lc = self.cfg.localization
         loc = jax.vmap(loclib.init, in_axes=(0, 0, None, None, None, None))(
@@ -184,7 +201,7 @@ class MatchSimulator:
             tick=jnp.int32(0), half=jnp.int32(0), poses=poses, busy=jnp.zeros(N),
             pan=jnp.zeros(N), ball_xy=jnp.zeros(2), ball_vel=jnp.zeros(2),
             last_touch=jnp.int32(0), wm=wm, loc=loc, links=_stack(linklib.init_links()),
-            channel=chlib.init_channel(self.channel_params, msgs), pending=msgs,
+            channel=chlib.init_channel(params.channel, msgs), pending=msgs,
             pending_delivered=jnp.zeros((N, N), bool),
             stats=MatchStats(score=zeros2, possession_ticks=zeros2, kicks=zeros2,
                              outs=jnp.int32(0), dead_link_ticks=jnp.int32(0)),
@@ -233,7 +250,7 @@ class MatchSimulator:
         scheduled = (state.tick % period) == (jnp.arange(N) % period)
         sending = (scheduled | answer | probing) & on
         channel, (pending, delivered) = chlib.channel_step(
-            state.channel, keys[2], self.channel_params, msg, sending)
+            state.channel, keys[2], params.channel, msg, sending)
 
         # 4. Motion and ball touches.
         free = (state.busy <= 0) & on
@@ -335,6 +352,14 @@ class MatchSimulator:
         return state.stats, trace
 
 
+def fast_key(key: jax.Array) -> jax.Array:
+    """A key of the ``unsafe_rbg`` generator derived from any key. The match draws many
+    small random arrays each tick; with RngBitGenerator they compile about three times
+    faster and run faster than with threefry (measured on CPU). Deterministic for a given
+    key, program and backend."""
+    return jax.random.wrap_key_data(jax.random.bits(key, (4,), jnp.uint32), impl="unsafe_rbg")
+
+
 def _idle_command() -> bh.Command:
     f = jnp.float32(0.0)
     return bh.Command(direction=f, speed=f, turn=f, owns_ball=jnp.asarray(False), head_pan=f,
@@ -346,13 +371,3 @@ def _game_info(player_index, time: float) -> pl.GameInfo:
     return pl.GameInfo(time=jnp.float32(time), own_score=jnp.int32(0), opp_score=jnp.int32(0),
                        attack_sign=jnp.float32(1.0), player_index=jnp.int32(player_index),
                        seed=jnp.uint32(0))
-
-
-def match_params(team0: pl.StrategyParams, team1: pl.StrategyParams, seed: int = 0,
-                 robot_off=None) -> MatchParams:
-    """MatchParams for one match from two teams' strategies."""
-    teams = jax.tree.map(lambda a, b: jnp.stack([a, b]), team0, team1)
-    off = jnp.zeros(N, bool) if robot_off is None else jnp.asarray(robot_off, bool)
-    return MatchParams(teams=teams, seeds=jnp.asarray([2 * seed, 2 * seed + 1], jnp.uint32),
-                       robot_off=off)
-

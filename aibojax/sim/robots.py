@@ -133,7 +133,8 @@ def first_true(mask: jnp.ndarray, priority: jnp.ndarray) -> tuple[jnp.ndarray, j
 
 
 def push_ball(ball_xy: jnp.ndarray, ball_vel: jnp.ndarray, poses: jnp.ndarray,
-              robot_vel: jnp.ndarray, ball_radius: float, restitution: float) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+              robot_vel: jnp.ndarray, ball_radius: float, restitution: float
+              ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """The nearest robot overlapping the ball pushes it out of its disc and the ball
     bounces off it. Returns (ball_xy, ball_vel, toucher index or -1)."""
     d = ball_xy - poses[:, :2]

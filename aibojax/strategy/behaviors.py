@@ -1,0 +1,195 @@
+"""Individual behaviours (seed 7.4): roles, grabbing, looking, walking and shooting.
+
+Everything here is a pure function of one robot's world model and the game state, so a
+team is ``jax.vmap`` over its robots. Frames: field frame of ``aibojax.field``; the team
+frame is the field frame rotated so that +x points at the opponent goal
+(``team_xy = attack_sign * field_xy``); robot frame x forward, y left.
+
+Walk commands follow the seed's four arguments (degree, direction, speed, ball
+ownership) in SI form: ``turn`` in [-1, 1] is the rotation while walking as a fraction of
+the maximum turn rate, positive to the left (the seed's degree, where 90 means turn right
+at full rate, is ``-90 * turn``); ``direction`` (rad) is the direction of travel in the
+robot frame; ``speed`` in [0, 1] a fraction of the walk's top speed in that direction.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import jax.numpy as jnp
+from flax import struct
+
+from aibojax.world import model as wmlib
+from aibojax.world.prediction import intercept_point
+
+# Blocking skills used as kicks: (name, ball speed m/s, angle rad in the robot frame,
+# duration s). The head kick is mirrored toward the side the goal is on.
+KICKS = (
+    ("straight", 3.0, 0.0, 1.0),
+    ("left", 2.2, jnp.pi / 4, 1.2),
+    ("right", 2.2, -jnp.pi / 4, 1.2),
+    ("head", 1.6, jnp.pi / 2, 0.6),
+    ("chest", 2.0, 0.0, 0.8),
+)
+KICK_NAMES = tuple(k[0] for k in KICKS)
+STRAIGHT, LEFT, RIGHT, HEAD, CHEST = range(len(KICKS))
+NO_KICK = -1
+KICK_SPEED = jnp.asarray([k[1] for k in KICKS], jnp.float32)
+KICK_ANGLE = jnp.asarray([k[2] for k in KICKS], jnp.float32)
+KICK_DURATION = jnp.asarray([k[3] for k in KICKS], jnp.float32)
+
+# Ball "under the chin": robot-frame box in which the robot holds (and can kick) the ball.
+CHIN_X = (0.0, 0.2)
+CHIN_HALF_WIDTH = 0.09
+HEAD_PAN_LIMIT = 1.62  # rad (93 degrees, ers7.md)
+SCAN_PERIOD = 1.6  # s, one head sweep while looking
+PENALTY_AREA_DEPTH = 0.65  # m (field.md)
+PENALTY_AREA_HALF_WIDTH = 0.65
+
+
+@struct.dataclass
+class Command:
+    """One robot's decision for a cycle (scalars).
+
+    direction: () float32 rad, direction of travel in the robot frame.
+    speed: () float32 in [0, 1]. turn: () float32 in [-1, 1], + = left.
+    owns_ball: () bool, keep the ball under the chin while walking.
+    head_pan: () float32 rad, head pan target (+ = left), the camera's direction.
+    kick: () int32, index into ``KICKS`` or ``NO_KICK``; a kick is a blocking skill.
+    kick_angle: () float32 rad, the chosen kick's angle (mirrored for the head kick).
+    role: () int32 (``tsd.GOALIE``/``DEFENDER``/``ATTACKER``); looking: () bool.
+    """
+
+    direction: jnp.ndarray
+    speed: jnp.ndarray
+    turn: jnp.ndarray
+    owns_ball: jnp.ndarray
+    head_pan: jnp.ndarray
+    kick: jnp.ndarray
+    kick_angle: jnp.ndarray
+    role: jnp.ndarray
+    looking: jnp.ndarray
+
+
+def wrap_angle(a: jnp.ndarray) -> jnp.ndarray:
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (a + jnp.pi) % (2 * jnp.pi) - jnp.pi
+
+
+def walk_to(target_rel: jnp.ndarray, face_bearing: jnp.ndarray, owns_ball=False,
+            slow_radius: float = 0.3) -> tuple[jnp.ndarray, ...]:
+    """(direction, speed, turn, owns_ball) walking to a robot-frame point (2,) while turning
+    toward ``face_bearing`` (rad, robot frame); slows down within ``slow_radius`` metres."""
+    dist = jnp.linalg.norm(target_rel)
+    direction = jnp.arctan2(target_rel[1], target_rel[0])
+    speed = jnp.clip(dist / slow_radius, 0.0, 1.0)
+    turn = jnp.clip(wrap_angle(face_bearing) / 0.5, -1.0, 1.0)
+    return direction, speed, turn, jnp.asarray(owns_ball)
+
+
+def holds_ball(ball_rel: jnp.ndarray, ball_usable: jnp.ndarray) -> jnp.ndarray:
+    """() bool: the ball is known and under the chin."""
+    in_box = (ball_rel[0] >= CHIN_X[0]) & (ball_rel[0] <= CHIN_X[1]) & (
+        jnp.abs(ball_rel[1]) <= CHIN_HALF_WIDTH)
+    return ball_usable & in_box
+
+
+def select_shot(goal_bearing: jnp.ndarray, goal_distance: jnp.ndarray,
+                near: float = 1.2) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Shot from the goal's bearing (rad, robot frame) and distance (m): (kick int32,
+    angle float32 rad).
+
+    Goal ahead (|bearing| <= 20 deg): straight kick when far, the quicker chest kick when
+    near; 20..70 deg: the left or right kick; beyond 70 deg: the head kick, toward the
+    goal's side.
+    """
+    b = wrap_angle(goal_bearing)
+    ahead = jnp.abs(b) <= jnp.deg2rad(20.0)
+    side = jnp.abs(b) <= jnp.deg2rad(70.0)
+    kick = jnp.where(
+        ahead, jnp.where(goal_distance > near, STRAIGHT, CHEST),
+        jnp.where(side, jnp.where(b > 0, LEFT, RIGHT), HEAD),
+    ).astype(jnp.int32)
+    angle = jnp.where(kick == HEAD, jnp.sign(b) * KICK_ANGLE[HEAD], KICK_ANGLE[kick])
+    return kick, angle
+
+
+_PERMUTATIONS = jnp.asarray(list(itertools.permutations(range(4))), jnp.int32)  # (24, 4)
+
+
+def assign_slots(positions: jnp.ndarray, alive: jnp.ndarray, targets: jnp.ndarray,
+                 goalie: int = 0, goalie_bias: float = 5.0) -> jnp.ndarray:
+    """Slot of each player, (4,) int32, by the cheapest of the 24 permutations.
+
+    positions, targets: (4, 2) field frame; alive: (4,) bool. Slots are filled in priority
+    order: with n players alive, slots 0..n-1 are taken and the dead hold the rest, so a
+    dead teammate's role is taken over. Player ``goalie`` keeps slot 0 while alive
+    (``goalie_bias`` metres of extra cost for anyone else there).
+    """
+    n_alive = jnp.sum(alive)
+    dist = jnp.linalg.norm(positions[:, None, :] - targets[None, :, :], axis=-1)  # (P, S)
+    bias = jnp.where((jnp.arange(4)[:, None] != goalie) & (jnp.arange(4)[None, :] == 0)
+                     & alive[goalie], goalie_bias, 0.0)
+    filled = jnp.arange(4)[None, :] < n_alive
+    cost = jnp.where(alive[:, None], jnp.where(filled, dist + bias, 1e4),
+                     jnp.where(filled, 1e4, 0.0))
+    total = jnp.sum(cost[jnp.arange(4)[None, :], _PERMUTATIONS], axis=1)
+    return _PERMUTATIONS[jnp.argmin(total)]
+
+
+def grabber(positions: jnp.ndarray, alive: jnp.ndarray, slots: jnp.ndarray,
+            ball_xy: jnp.ndarray, ball_in_own_area: jnp.ndarray,
+            holding: jnp.ndarray) -> jnp.ndarray:
+    """Index (int32) of the player who goes for the ball: one already holding it, else the
+    closest alive field player; the goalie only when the ball is in its penalty area."""
+    dist = jnp.linalg.norm(positions - ball_xy, axis=-1)
+    eligible = alive & ((slots != 0) | ball_in_own_area)
+    score = jnp.where(eligible, dist, 1e4) - jnp.where(holding & alive, 1e3, 0.0)
+    return jnp.argmin(score).astype(jnp.int32)
+
+
+def team_positions(wm: wmlib.WorldModel, player_index: jnp.ndarray
+                   ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """The team as this robot believes it: (positions (4, 2), alive (4,), holding (4,))
+    in team order, own entry from its pose, teammates from the world model."""
+    mate_ids = mate_indices(player_index)
+    pos = jnp.zeros((4, 2)).at[mate_ids].set(wm.abs[wmlib.MATES]).at[player_index].set(
+        wm.pose[:2])
+    alive = jnp.ones(4, bool).at[mate_ids].set(~wm.mate_dead)
+    holding = jnp.zeros(4, bool).at[mate_ids].set(wm.mate_holds_ball)
+    return pos, alive, holding
+
+
+def mate_indices(player_index: jnp.ndarray) -> jnp.ndarray:
+    """(3,) int32 team indices of a player's teammates, in increasing order."""
+    k = jnp.arange(3)
+    return jnp.where(k >= player_index, k + 1, k).astype(jnp.int32)
+
+
+def goalie_target(ball_team_xy: jnp.ndarray, half_length: float, goal_width: float
+                  ) -> jnp.ndarray:
+    """(2,) team-frame goalie position: on the goal's centre line, shadowing the ball."""
+    x = -half_length + 0.25
+    y = jnp.clip(0.5 * ball_team_xy[1], -0.4 * goal_width, 0.4 * goal_width)
+    return jnp.stack([x, y])
+
+
+def in_own_penalty_area(ball_team_xy: jnp.ndarray, half_length: float) -> jnp.ndarray:
+    return (ball_team_xy[0] < -half_length + PENALTY_AREA_DEPTH) & (
+        jnp.abs(ball_team_xy[1]) < PENALTY_AREA_HALF_WIDTH)
+
+
+def head_scan(time: jnp.ndarray) -> jnp.ndarray:
+    """Head pan (rad) of the look-around sweep at ``time`` (s)."""
+    return 0.9 * HEAD_PAN_LIMIT * jnp.sin(2 * jnp.pi * time / SCAN_PERIOD)
+
+
+def grab_approach(robot_xy, ball_xy, ball_vel, goal_xy, robot_speed: float, decel: float,
+                  behind: float = 0.2) -> jnp.ndarray:
+    """(2,) field-frame point to walk to when grabbing: the predicted meeting point, moved
+    behind the ball (on the side away from the goal) while still far from it."""
+    meet = intercept_point(robot_xy, ball_xy, ball_vel, robot_speed, decel)
+    to_goal = goal_xy - meet
+    u = to_goal / jnp.maximum(jnp.linalg.norm(to_goal), 1e-6)
+    far = jnp.linalg.norm(meet - robot_xy) > 2 * behind
+    return jnp.where(far, meet - behind * u, meet)

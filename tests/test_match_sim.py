@@ -1,0 +1,144 @@
+"""The batched match simulator: scripted scenarios (goals, own goals, outs, half time),
+dead-link detection and role takeover, determinism, one trace, vmapping.
+
+One compiled program (a vmapped run of ``TICKS`` ticks, traced every tick) serves every
+test, so the suite compiles once.
+"""
+
+import chex
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from aibojax import field as fieldlib
+from aibojax.sim import referee
+from aibojax.sim.match import MatchSimulator
+from aibojax.sim.match_config import MatchConfig
+from aibojax.strategy import tsd as tsdlib
+from aibojax.strategy.player import named_strategy
+
+CFG = MatchConfig(half_duration=3.0)  # 30 ticks a half
+TICKS = 40
+CFG_HALF_TICKS = 30
+T = CFG.comm.timer_threshold
+F = fieldlib.DEFAULT_FIELD
+CLEAN = dict(loss_prob=0.0, bit_error_rate=0.0, num_slots=1 << 30)  # a perfect channel
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return MatchSimulator(CFG, trace_every=1)
+
+
+@pytest.fixture(scope="module")
+def run(sim):
+    @jax.jit
+    @chex.assert_max_traces(n=1)
+    def run_batch(states, params):
+        return jax.vmap(lambda s, p: sim.run(s, p, TICKS))(states, params)
+    return run_batch
+
+
+SCRIPTS = {  # match index: (ball_xy, ball_vel, half)
+    3: ([2.0, 0.1], [3.0, 0.0], 0),  # into the +x goal
+    4: ([-2.0, 0.0], [-3.0, 0.0], 0),  # into the -x goal
+    5: ([2.0, 0.7], [3.0, 0.0], 0),  # wide of the post: out
+    6: ([2.0, -0.1], [3.0, 0.0], 1),  # into the +x goal in the second half
+    7: ([0.0, 1.0], [0.3, 3.0], 0),  # over the side line
+}
+
+
+@pytest.fixture(scope="module")
+def outcome(sim, run):
+    fuzzy, defence = named_strategy("fuzzy_tsd"), named_strategy("all_defence")
+    all_off = np.ones(8, bool)
+    goalie_off = np.zeros(8, bool)
+    goalie_off[0] = True
+    params = [
+        sim.params(fuzzy, defence, seed=0, **CLEAN),  # 0: play, perfect channel
+        sim.params(fuzzy, defence, seed=1, robot_off=goalie_off, **CLEAN),  # 1: goalie off
+        sim.params(fuzzy, defence, seed=2),  # 2: play, lossy channel
+    ] + [sim.params(fuzzy, defence, robot_off=all_off)] * len(SCRIPTS)
+    params = jax.tree.map(lambda *x: jnp.stack(x), *params)
+    init = jax.jit(jax.vmap(sim.init))
+    states = init(jax.random.split(jax.random.key(7), 8), params)
+    # Scripted matches: every robot parked on a side line, out of the ball's way.
+    idx = np.array(list(SCRIPTS))
+    parked = np.stack([np.linspace(-2.0, 2.0, 8), np.full(8, -1.75), np.zeros(8)], axis=1)
+    ball_xy, ball_vel, half = (np.array([v[k] for v in SCRIPTS.values()]) for k in range(3))
+    states = states.replace(
+        poses=states.poses.at[idx].set(parked),
+        ball_xy=states.ball_xy.at[idx].set(ball_xy),
+        ball_vel=states.ball_vel.at[idx].set(ball_vel),
+        half=states.half.at[idx].set(half),
+        tick=states.tick.at[idx].set(half * sim.half_ticks),
+    )
+    final, trace = run(states, params)
+    return dict(states=states, params=params, final=final, trace=trace, init=init)
+
+
+def test_scripted_goals_are_counted_for_the_right_team(outcome):
+    score = np.asarray(outcome["final"].stats.score)
+    # First half: team 0 attacks +x, so a ball in the +x goal is theirs and one in the -x
+    # goal (its own) is team 1's; in the second half the ends are swapped.
+    np.testing.assert_array_equal(score[3], [1, 0])
+    np.testing.assert_array_equal(score[4], [0, 1])
+    np.testing.assert_array_equal(score[5], [0, 0])
+    np.testing.assert_array_equal(score[6], [0, 1])
+    np.testing.assert_array_equal(score[7], [0, 0])
+    # After a goal the ball is back on the centre spot; an out ball is replaced.
+    ball = np.asarray(outcome["trace"].ball_xy)
+    for i in (3, 4, 6):
+        first = int(np.argmax(np.asarray(outcome["trace"].score)[i].sum(axis=1) > 0))
+        np.testing.assert_allclose(ball[i, first], [0.0, 0.0], atol=1e-6)
+    outs = np.asarray(outcome["final"].stats.outs)
+    assert outs[5] == 1 and outs[7] == 1 and outs[3] == 0
+    # Side-line out, last touched by team 0: 1 m back toward team 0's goal (-x).
+    x_out = 0.3 * 0.1 * 3  # roughly where it crossed; the replacement is 1 m behind
+    assert ball[7, 10, 0] < x_out - 0.5
+    assert abs(ball[7, 10, 1]) == pytest.approx(F.width / 2 - referee.OUT_MARGIN)
+
+
+def test_ball_never_leaves_field_plus_goals(outcome):
+    ball = outcome["trace"].ball_xy.reshape(-1, 2)
+    assert bool(jax.vmap(lambda p: referee.in_play_region(p, F))(ball).all())
+    chex.assert_tree_all_finite(outcome["trace"])
+
+
+def test_dead_link_flagged_at_threshold_plus_one_and_live_links_never(outcome):
+    leds = np.asarray(outcome["trace"].leds)  # (B, TICKS, 8, 3)
+    # Match 1: robot 0 is off from the start; its teammates 1..3 see it as mate slot 0.
+    # trace[k] is after k + 1 cycles: the LED goes off after exactly T + 1 silent cycles.
+    assert leds[1, :T, 1:4, 0].all()
+    assert not leds[1, T:, 1:4, 0].any()
+    # Every other link of match 1, and every link of match 0 (perfect channel), stays lit.
+    assert leds[1, :, 1:4, 1:].all() and leds[1, :, 4:].all()
+    assert leds[0].all()
+    assert int(outcome["final"].stats.dead_link_ticks[0]) == 0
+
+
+def test_dead_goalie_role_is_taken_over(outcome):
+    roles = np.asarray(outcome["final"].pending.role)  # last broadcast roles (B, 8)
+    assert (roles[1, 1:4] == tsdlib.GOALIE).sum() == 1
+    assert (roles[0, :4] == tsdlib.GOALIE).sum() == 1 and roles[0, 0] == tsdlib.GOALIE
+
+
+def test_match_is_deterministic_given_its_key(sim, run, outcome):
+    final, trace = run(outcome["states"], outcome["params"])
+    chex.assert_trees_all_equal(trace, outcome["trace"])
+    chex.assert_trees_all_equal(final.stats, outcome["final"].stats)
+    # Another key gives another match (same compiled program: no retrace).
+    other = outcome["init"](jax.random.split(jax.random.key(99), 8), outcome["params"])
+    _, trace2 = run(other, outcome["params"])
+    assert not np.array_equal(np.asarray(trace2.poses[0]), np.asarray(trace.poses[0]))
+
+
+def test_matches_in_a_batch_differ_and_play_moves_robots(outcome):
+    poses = np.asarray(outcome["trace"].poses)
+    assert not np.array_equal(poses[0], poses[2])
+    moved = np.linalg.norm(poses[0, -1, :, :2] - poses[0, 0, :, :2], axis=-1)
+    assert (moved > 0.05).sum() >= 4
+    # A switched-off robot never moves (until the referee places it for the second half).
+    first_half = poses[1, : CFG_HALF_TICKS - 1, 0]
+    np.testing.assert_array_equal(first_half, np.broadcast_to(poses[1, 0, 0], first_half.shape))
