@@ -26,8 +26,6 @@ class CheckpointError(RuntimeError):
     """No checkpoint to restore, or the stored state does not fit the template."""
 
 
-
-
 class TrainingCheckpoints:
     """A directory of training checkpoints, keeping the latest ``keep`` steps.
 
