@@ -36,7 +36,7 @@ def make_table(rng=None) -> WalkTable:
     cells = [
         (wt, th, d)
         for wt in ("normal", "fast")
-        for th in np.arange(8) * (2 * np.pi / 8)
+        for th in np.arange(-3, 5) * (np.pi / 4)  # (-pi, pi], pi in float32
         for d in ("forward", "backward")
     ]
     n = len(cells)
@@ -88,7 +88,7 @@ def test_round_trip_is_bit_exact(written, tmp_path):
             np.testing.assert_array_equal(got, want)
     assert (loaded.param_names, loaded.param_units) == (NAMES, UNITS)
     assert (loaded.config_hash, loaded.created) == (table.config_hash, table.created)
-    np.testing.assert_allclose(loaded.theta_deg[:3], [0.0, 0.0, 45.0], atol=1e-5)
+    np.testing.assert_allclose(loaded.theta_deg[:3], [-135.0, -135.0, -90.0], atol=1e-5)
 
     again = tmp_path / "again" / "walk_table.json"
     write_walk_table(again, loaded)
@@ -184,6 +184,7 @@ def _set(doc, keys, value):
         (["entries", 3, "speed_std"], -0.1, "'speed_std' = -0.1"),
         (["entries", 3, "direction"], "sideways", "'direction' is 'sideways'"),
         (["entries", 3, "theta_deg"], 12.0, "'theta_deg' = 12.0 disagrees"),
+        (["entries", 3, "theta_rad"], 4.0, r"'theta_rad' = 4.0 is not in \[-pi, pi\]"),
         (["entries", 3, "extra"], 1, "unknown field 'extra'"),
         (["entries", 3, "params", "period"], KeyError, r"\[3\].params: missing field 'period'"),
         (["entries", 3, "params", "period"], 1.5, r"'params.period' = 1.5 is outside the bounds"),

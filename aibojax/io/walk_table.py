@@ -1,11 +1,11 @@
 """Walk tables: the learned walk parameters of every cell, exported for the robot side.
 
 A cell is ``(walk_type, theta, direction)``: a walk type name, a walking direction
-``theta`` in radians (0 = straight ahead, counter-clockwise positive) and ``"forward"`` or
-``"backward"``. Each entry holds the parameter values (name -> float, in the units the
-table declares) and what was measured for them: ``speed_mean``, ``speed_std`` (m/s along
-``theta``), ``drift`` (m/s across it), ``fall_rate`` (fraction of worlds), ``roll_pitch_rms``
-(rad) over ``num_worlds`` randomized worlds.
+``theta`` in radians within [-pi, pi] (0 = straight ahead, counter-clockwise positive)
+and ``"forward"`` or ``"backward"``. Each entry holds the parameter values (name ->
+float, in the units the table declares) and what was measured for them: ``speed_mean``,
+``speed_std`` (m/s along ``theta``), ``drift`` (m/s across it), ``fall_rate`` (fraction
+of worlds), ``roll_pitch_rms`` (rad) over ``num_worlds`` randomized worlds.
 
 ``walk_table.json`` (format ``aibojax.walk_table``, schema version 1)::
 
@@ -62,6 +62,8 @@ TOP_KEYS = frozenset(
     {"format", "schema_version", "created", "config_hash", "param_names", "units", "bounds",
      "csv_file", "csv_sha256", "entries"}
 )  # fmt: skip
+# float32(pi) exceeds math.pi by 8.7e-8; a direction learned in float32 must still fit.
+THETA_SLACK = 1e-6
 # theta_deg is derived from theta_rad; a disagreement beyond rounding means tampering.
 DEG_TOLERANCE = 1e-9
 
@@ -73,7 +75,7 @@ class WalkTable:
     param_names     tuple of P str
     param_units     tuple of P str (e.g. "m", "s", "1")
     walk_type       (N,) str
-    theta           (N,) float64, rad, walking direction
+    theta           (N,) float64, rad in [-pi, pi], walking direction
     direction       (N,) str, "forward" | "backward"
     params          (N, P) float64, in ``param_units``
     speed_mean, speed_std, drift (N,) float64, m/s
@@ -411,6 +413,8 @@ def _entry(
         "theta_rad": _number(entry, "theta_rad", where),
         "direction": _text(entry, "direction", where),
     }
+    if abs(row["theta_rad"]) > math.pi + THETA_SLACK:  # one spelling per direction
+        raise TableError(f"{where}: field 'theta_rad' = {row['theta_rad']!r} is not in [-pi, pi]")
     if row["direction"] not in DIRECTIONS:
         raise TableError(f"{where}: field 'direction' is {row['direction']!r}, not in {DIRECTIONS}")
     theta_deg = _number(entry, "theta_deg", where)
