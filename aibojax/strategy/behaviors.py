@@ -149,15 +149,17 @@ def grabber(positions: jnp.ndarray, alive: jnp.ndarray, slots: jnp.ndarray,
 
 
 def team_positions(wm: wmlib.WorldModel, player_index: jnp.ndarray
-                   ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
-    """The team as this robot believes it: (positions (4, 2), alive (4,), holding (4,))
-    in team order, own entry from its pose, teammates from the world model."""
+                   ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """The team as this robot believes it, in team order: (positions (4, 2), alive (4,),
+    known (4,) position usable, holding (4,)); own entry from its pose, teammates from
+    the world model."""
     mate_ids = mate_indices(player_index)
     pos = jnp.zeros((4, 2)).at[mate_ids].set(wm.abs[wmlib.MATES]).at[player_index].set(
         wm.pose[:2])
     alive = jnp.ones(4, bool).at[mate_ids].set(~wm.mate_dead)
+    known = jnp.ones(4, bool).at[mate_ids].set(wmlib.usable(wm)[wmlib.MATES])
     holding = jnp.zeros(4, bool).at[mate_ids].set(wm.mate_holds_ball)
-    return pos, alive, holding
+    return pos, alive, known, holding
 
 
 def mate_indices(player_index: jnp.ndarray) -> jnp.ndarray:

@@ -147,7 +147,7 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         ball_team = s * ball_xy
         level = tsdlib.quantize_level(attack_level(params, tsd, game))
 
-        positions, alive, mates_holding = bh.team_positions(wm, i)
+        positions, alive, known, mates_holding = bh.team_positions(wm, i)
         targets = s * tsdlib.formation_targets(tsd, level, ball_team)
         targets = targets.at[0].set(s * bh.goalie_target(ball_team, half_length, goal_width))
         slots = bh.assign_slots(positions, alive, targets)
@@ -158,7 +158,8 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         holding = bh.holds_ball(ball_rel, ball_ok)
         everyone_holding = mates_holding.at[i].set(holding)
         in_area = bh.in_own_penalty_area(ball_team, half_length)
-        i_grab = ball_ok & (bh.grabber(positions, alive, slots, ball_xy, in_area,
+        # Teammates whose position is unknown cannot claim the ball.
+        i_grab = ball_ok & (bh.grabber(positions, alive & known, slots, ball_xy, in_area,
                                        everyone_holding) == i)
 
         goal_xy = jnp.stack([s * half_length, 0.0])
@@ -187,7 +188,7 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         direction, speed, turn, owns = (
             jnp.stack([jnp.asarray(w[k], jnp.float32) for w in walks])[choice]
             for k in range(4))
-        head = jnp.where(looking, bh.head_scan(wm.time),
+        head = jnp.where(looking, bh.head_scan(game.time),
                          jnp.clip(ball_bearing, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT))
         return bh.Command(
             direction=direction, speed=speed, turn=turn, owns_ball=owns > 0.5,
