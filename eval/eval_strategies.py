@@ -1,0 +1,123 @@
+"""Round robin of team strategies in the batched match simulator.
+
+    python eval/eval_strategies.py --config configs/match.yaml [key=value ...]
+
+Writes to ``eval.out`` (default ``out/match/``): ``results.json`` (checksummed),
+``results.md`` (table), ``round_robin.png`` (bar plot), ``ball_heatmap.png``,
+``replay.gif`` (or ``.mp4``), ``tsd.json`` (the Team Strategy Database export) and the
+resolved ``config.yaml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import sys
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from aibojax.config import ConfigError, config_to_dict, dump_config, load_config
+from aibojax.io.common import atomic_write_text, write_json_document
+from aibojax.io.strategy_db import export_tsd
+from aibojax.sim import match_render, tournament
+from aibojax.sim.match import MatchSimulator
+from aibojax.sim.match_config import MatchJobConfig
+from aibojax.strategy import tsd as tsdlib
+from aibojax.strategy.player import named_strategy
+
+
+def _fmt_ci(x, ci, pct=False):
+    if pct:
+        return f"{100 * x:.0f}% [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+    return f"{x:+.2f} [{ci[0]:+.2f}, {ci[1]:+.2f}]"
+
+
+def results_table(summary: dict) -> str:
+    lines = ["| A | B | n | A wins | draws | A losses | mean goal diff (A-B) | goals/match |",
+             "|---|---|---|---|---|---|---|---|"]
+    for p in summary["pairings"]:
+        lines.append(
+            f"| {p['a']} | {p['b']} | {p['matches']} | "
+            f"{_fmt_ci(p['win_rate'], p['win_rate_ci95'], True)} | "
+            f"{_fmt_ci(p['draw_rate'], p['draw_rate_ci95'], True)} | "
+            f"{_fmt_ci(p['loss_rate'], p['loss_rate_ci95'], True)} | "
+            f"{_fmt_ci(p['mean_goal_diff'], p['mean_goal_diff_ci95'])} | "
+            f"{p['mean_goals_per_match']:.2f} |")
+    lines += ["", "| strategy | n | wins | draws | losses | mean goal diff |",
+              "|---|---|---|---|---|---|"]
+    for name, r in summary["strategies"].items():
+        lines.append(
+            f"| {name} | {r['matches']} | {_fmt_ci(r['win_rate'], r['win_rate_ci95'], True)} | "
+            f"{_fmt_ci(r['draw_rate'], r['draw_rate_ci95'], True)} | "
+            f"{_fmt_ci(r['loss_rate'], r['loss_rate_ci95'], True)} | "
+            f"{_fmt_ci(r['mean_goal_diff'], r['mean_goal_diff_ci95'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--config", default="configs/match.yaml")
+    ap.add_argument("overrides", nargs="*", help="key=value config overrides")
+    args = ap.parse_args(argv)
+    try:
+        cfg = load_config(MatchJobConfig, args.config, args.overrides)
+    except (ConfigError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    ev = cfg.eval
+    out = Path(ev.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dump_config(cfg, out / "config.yaml")
+    export_tsd(out / "tsd.json", tsdlib.to_arrays(tsdlib.build_tsd()))
+
+    sim = MatchSimulator(cfg.match, trace_every=ev.heatmap_every)
+    sched = tournament.round_robin(ev.strategies, ev.matches_per_pairing, ev.seed)
+    params = tournament.schedule_params(sim, sched)
+    print(f"{len(sched.pairing)} matches of {sim.num_ticks} ticks ({jax.default_backend()}), "
+          f"batches of {ev.batch_size}")
+    t0 = time.perf_counter()
+    stats, trace = tournament.play_batches(sim, params, jax.random.key(ev.seed), ev.batch_size)
+    wall = time.perf_counter() - t0
+    summary = tournament.summarize(sched, stats)
+    table = results_table(summary)
+    print(table)
+
+    match_render.round_robin_bars(summary, out / "round_robin.png")
+    match_render.ball_heatmap(trace.ball_xy, out / "ball_heatmap.png",
+                              title=f"ball positions, {len(sched.pairing)} matches")
+    replay_sim = MatchSimulator(cfg.match, trace_every=1)
+    ticks = int(round(ev.replay_seconds / cfg.match.dt))
+    p0 = replay_sim.params(named_strategy(ev.strategies[0]), named_strategy(ev.strategies[1]),
+                           seed=ev.seed)
+    run = jax.jit(lambda k, p: replay_sim.run(replay_sim.init(k, p), p, ticks)[1])
+    replay_trace = run(jax.random.key(ev.seed + 1), p0)
+    replay_path = out / f"replay.{ev.replay_format}"
+    match_render.replay(replay_trace, replay_path, cfg.match.dt, fmt=ev.replay_format, every=2,
+                        fps=5)
+
+    doc = {
+        "format": "aibojax.match_results", "schema_version": 1,
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "backend": jax.default_backend(), "device": str(jax.devices()[0]),
+        "wall_seconds": wall, "num_matches": int(len(sched.pairing)),
+        "config": config_to_dict(cfg), "summary": summary,
+        "totals": {
+            "outs_per_match": float(np.mean(stats.outs)),
+            "kicks_per_match": float(np.mean(stats.kicks.sum(axis=1))),
+            "dead_link_robot_ticks_per_match": float(np.mean(stats.dead_link_ticks)),
+        },
+        "replay": {"file": replay_path.name, "strategies": list(ev.strategies[:2]),
+                   "seconds": ev.replay_seconds},
+    }
+    write_json_document(out / "results.json", doc)
+    atomic_write_text(out / "results.md", f"# Round robin ({len(sched.pairing)} matches, "
+                      f"{jax.default_backend()}, {wall:.0f} s)\n\n" + table)
+    print(f"wrote {out}/ in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
