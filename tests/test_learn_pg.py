@@ -15,7 +15,9 @@ from aibojax.learn import (
     pg_init,
     pg_iteration,
     pg_iterations,
+    pg_propose,
     pg_run,
+    pg_update,
 )
 
 OPTIMUM = np.array([0.3, -0.2, 0.5, 0.1], np.float32)
@@ -141,26 +143,39 @@ def test_adam_first_step_is_step_size_eps_per_moving_dimension():
     np.testing.assert_array_equal(step[~moved], 0.0)
 
 
-def test_chunked_iterations_continue_a_run_and_trace_once():
+def test_chunks_and_host_objective_continue_a_run():
+    """pg_run(6) = three jitted 2-iteration chunks (traced once) = six propose/update
+    rounds around a NumPy objective called outside jit (the C MuJoCo path)."""
     cfg = config(num_policies=8, optimizer="adam")
-    obj = quadratic(OPTIMUM, noise=0.01)
+    obj = quadratic(OPTIMUM)
     whole, info = jax.jit(lambda k: pg_run(k, jnp.zeros(4), cfg, obj, 6))(jax.random.PRNGKey(5))
+    assert int(whole.iteration) == 6 and info["scores"].shape == (6, 9)
+    assert not np.allclose(np.asarray(whole.theta), 0.0)
+    chex.assert_tree_all_finite(whole)
 
     @jax.jit
     @chex.assert_max_traces(n=1)
     def chunk(state):
         return pg_iterations(state, cfg, obj, 2)
 
-    state = pg_init(jax.random.PRNGKey(5), jnp.zeros(4), cfg)
+    chunked = pg_init(jax.random.PRNGKey(5), jnp.zeros(4), cfg)
     scores = []
     for _ in range(3):
-        state, chunk_info = chunk(state)
+        chunked, chunk_info = chunk(chunked)
         scores.append(chunk_info["score"])
-    assert int(state.iteration) == 6 and info["scores"].shape == (6, 9)
-    chex.assert_tree_all_finite(state)
-    for got, want in zip(jax.tree.leaves(state), jax.tree.leaves(whole), strict=True):
-        np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-6, atol=1e-7)
     np.testing.assert_allclose(np.concatenate(scores), info["score"], rtol=1e-6)
+
+    propose = jax.jit(lambda s: pg_propose(s, cfg))
+    update = jax.jit(lambda s, p, scores: pg_update(s, cfg, p, scores))
+    hosted = pg_init(jax.random.PRNGKey(5), jnp.zeros(4), cfg)
+    for _ in range(6):
+        proposal = propose(hosted)
+        thetas = np.asarray(proposal.thetas)
+        hosted, _ = update(hosted, proposal, -np.sum((thetas - OPTIMUM) ** 2, axis=-1))
+
+    for state in (chunked, hosted):
+        for got, want in zip(jax.tree.leaves(state), jax.tree.leaves(whole), strict=True):
+            np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-5, atol=1e-6)
 
 
 def test_constant_objective_never_moves():

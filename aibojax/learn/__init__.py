@@ -4,6 +4,7 @@ from aibojax.learn.checkpoint import CheckpointError, TrainingCheckpoints, lates
 from aibojax.learn.pg import (
     PGConfig,
     PGState,
+    Proposal,
     average_over_worlds,
     estimate_adjustment,
     make_optimizer,
@@ -11,7 +12,9 @@ from aibojax.learn.pg import (
     pg_init,
     pg_iteration,
     pg_iterations,
+    pg_propose,
     pg_run,
+    pg_update,
     sample_perturbations,
 )
 
@@ -19,6 +22,7 @@ __all__ = [
     "CheckpointError",
     "PGConfig",
     "PGState",
+    "Proposal",
     "TrainingCheckpoints",
     "average_over_worlds",
     "estimate_adjustment",
@@ -28,6 +32,8 @@ __all__ = [
     "pg_init",
     "pg_iteration",
     "pg_iterations",
+    "pg_propose",
     "pg_run",
+    "pg_update",
     "sample_perturbations",
 ]

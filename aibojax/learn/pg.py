@@ -42,6 +42,8 @@ objective sees every cell at once (one env call instead of ``C`` vmapped ones).
 Everything here is pure: ``pg_iteration`` (one iteration) and ``pg_iterations`` (a
 ``lax.scan`` of them, for chunks between checkpoints) are jittable with ``config`` and
 ``objective`` closed over, and ``pg_run`` is a function of a key, so seeds ``jax.vmap``.
+An objective that cannot be traced (C MuJoCo's ``rollout`` on CPU threads) goes between
+the two jittable halves of an iteration, ``pg_propose`` and ``pg_update``.
 """
 
 from __future__ import annotations
@@ -239,51 +241,86 @@ def normalize(adjustment: jax.Array) -> jax.Array:
     return jnp.where(norm > 0, adjustment / jnp.where(norm > 0, norm, 1.0), 0.0)
 
 
-def pg_iteration(state: PGState, config: PGConfig, objective: Objective) -> tuple[PGState, dict]:
-    """One policy-gradient iteration; jit it with ``config`` and ``objective`` closed over.
+@flax.struct.dataclass
+class Proposal:
+    """The policies of one iteration, to be scored before ``pg_update``.
 
-    Returns the new state and a dict of diagnostics for this iteration:
-    ``score`` (...,) of the current policy before the step, ``scores`` (..., t + 1) of all
-    evaluated policies, ``adjustment`` (..., D) the normalized direction, ``aux`` the
-    objective's aux.
+    thetas    (..., t + 1, D) float32   row 0 the current policy, then the perturbed ones
+    signs     (..., t, D) int32         the perturbation of each perturbed policy
+    eval_key  (2,) uint32               the key to evaluate them with
+    next_key  (2,) uint32               the state's key after this iteration
     """
-    t, d = config.num_policies, config.num_dims
-    batch = state.theta.shape[:-1]
-    lower = jnp.asarray(config.lower, jnp.float32)
-    upper = jnp.asarray(config.upper, jnp.float32)
-    eps = jnp.asarray(config.epsilon, jnp.float32)
 
-    key, k_perturb, k_eval = jax.random.split(state.key, 3)
-    signs = sample_perturbations(k_perturb, batch, t, d)
+    thetas: jax.Array
+    signs: jax.Array
+    eval_key: jax.Array
+    next_key: jax.Array
+
+
+def pg_propose(state: PGState, config: PGConfig) -> Proposal:
+    """Draw this iteration's perturbed policies (jittable)."""
+    batch = state.theta.shape[:-1]
+    lower, upper, eps = _space(config)
+    next_key, k_perturb, k_eval = jax.random.split(state.key, 3)
+    signs = sample_perturbations(k_perturb, batch, config.num_policies, config.num_dims)
     perturbed = jnp.clip(state.theta[..., None, :] + signs * eps, lower, upper)
     thetas = jnp.concatenate([state.theta[..., None, :], perturbed], axis=-2)
-    scores, aux = objective(thetas, k_eval)
+    return Proposal(thetas=thetas, signs=signs, eval_key=k_eval, next_key=next_key)
+
+
+def pg_update(
+    state: PGState, config: PGConfig, proposal: Proposal, scores: jax.Array
+) -> tuple[PGState, dict]:
+    """Step from the ``scores`` (..., t + 1) of ``proposal.thetas`` (jittable).
+
+    Returns the new state and this iteration's diagnostics: ``score`` (...,) of the current
+    policy before the step, ``scores`` (..., t + 1), ``adjustment`` (..., D) the normalized
+    direction.
+    """
+    expected = proposal.thetas.shape[:-1]
     scores = jnp.asarray(scores)
-    if scores.shape != batch + (t + 1,):
+    if scores.shape != expected:
         raise ValueError(
             f"objective returned scores of shape {scores.shape} for thetas of shape "
-            f"{thetas.shape}; expected {batch + (t + 1,)} (one score per policy)"
+            f"{proposal.thetas.shape}; expected {expected} (one score per policy)"
         )
     scores = scores.astype(jnp.float32)
-
-    direction = normalize(estimate_adjustment(signs, scores[..., 1:]))
-    optimizer = make_optimizer(config)
+    lower, upper, eps = _space(config)
+    direction = normalize(estimate_adjustment(proposal.signs, scores[..., 1:]))
     # optax minimizes: feed the negated ascent direction, in units of eps (see module doc).
-    updates, opt_state = optimizer.update(-direction, state.opt_state, state.theta / eps)
-    theta = jnp.clip(state.theta + updates * eps, lower, upper)
-
+    updates, opt_state = make_optimizer(config).update(
+        -direction, state.opt_state, state.theta / eps
+    )
     current = scores[..., 0]
     improved = current > state.best_score
     new_state = PGState(
-        theta=theta,
+        theta=jnp.clip(state.theta + updates * eps, lower, upper),
         opt_state=opt_state,
-        key=key,
+        key=proposal.next_key,
         iteration=state.iteration + 1,
         best_theta=jnp.where(improved[..., None], state.theta, state.best_theta),
         best_score=jnp.where(improved, current, state.best_score),
     )
-    info = {"score": current, "scores": scores, "adjustment": direction, "aux": aux}
-    return new_state, info
+    return new_state, {"score": current, "scores": scores, "adjustment": direction}
+
+
+def _space(config: PGConfig) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(lower, upper, epsilon), each (D,) float32."""
+    return tuple(jnp.asarray(v, jnp.float32) for v in (config.lower, config.upper, config.epsilon))
+
+
+def pg_iteration(state: PGState, config: PGConfig, objective: Objective) -> tuple[PGState, dict]:
+    """One iteration: ``pg_propose``, the objective, ``pg_update``; jittable with
+    ``config`` and ``objective`` closed over.
+
+    Returns the new state and the diagnostics of ``pg_update`` plus ``aux``, the
+    objective's aux. For an objective that cannot be traced (C MuJoCo on the host), jit
+    ``pg_propose`` and ``pg_update`` and call the objective between them.
+    """
+    proposal = pg_propose(state, config)
+    scores, aux = objective(proposal.thetas, proposal.eval_key)
+    new_state, info = pg_update(state, config, proposal, scores)
+    return new_state, {**info, "aux": aux}
 
 
 def pg_iterations(
