@@ -63,7 +63,9 @@ def test_sigkill_and_resume_ends_bit_identical(tmp_path):
 
     ckpt_dir, out = tmp_path / "killed", tmp_path / "final.npz"
     cmd = [sys.executable, __file__, str(ckpt_dir), str(NUM_ITERATIONS), str(out)]
-    with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True) as child:
+    repo = str(Path(__file__).resolve().parents[1])  # importable without an install too
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([repo, os.environ.get("PYTHONPATH", "")])}
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) as child:
         for line in child.stdout:
             if line.strip() == "saved 3":  # the kill lands in step 4's update or save
                 os.kill(child.pid, signal.SIGKILL)
@@ -74,7 +76,7 @@ def test_sigkill_and_resume_ends_bit_identical(tmp_path):
     killed_at = latest_step(ckpt_dir)
     assert 3 <= killed_at < NUM_ITERATIONS
 
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split()[1] == str(killed_at + 1)  # it resumed, it did not restart
     with np.load(out) as final:
