@@ -86,23 +86,21 @@ def reduce_half(classes: jnp.ndarray) -> jnp.ndarray:
     return jnp.argmax(counts * 4 + priority, axis=-1).astype(jnp.int32)
 
 
-def _shift(a, dv, du, fill):
-    h, w = a.shape
-    p = max(abs(dv), abs(du))
-    padded = jnp.pad(a, p, constant_values=fill)
-    return padded[p + dv : p + dv + h, p + du : p + du + w]
-
-
 def line_candidates(small: jnp.ndarray, reach: int = 6) -> jnp.ndarray:
     """(h, w) bool: white pixels with green within ``reach`` in >= 6 of 8 directions."""
-    green = small == GREEN
-    hits = jnp.zeros(small.shape, jnp.int32)
-    for dv, du in DIRECTIONS:
-        seen = jnp.zeros(small.shape, bool)
-        for k in range(1, reach + 1):
-            seen = seen | _shift(green, k * dv, k * du, False)
-        hits = hits + seen
-    return (small == WHITE) & (hits >= 6)
+    h, w = small.shape
+    green = jnp.pad(small == GREEN, reach, constant_values=False)
+    steps = jnp.asarray(DIRECTIONS, jnp.int32)
+
+    def look(k, seen):
+        def one(step):
+            start = (reach + k * step[0], reach + k * step[1])
+            return jax.lax.dynamic_slice(green, start, (h, w))
+
+        return seen | jax.vmap(one)(steps)
+
+    seen = jax.lax.fori_loop(1, reach + 1, look, jnp.zeros((len(DIRECTIONS), h, w), bool))
+    return (small == WHITE) & (seen.sum(0) >= 6)
 
 
 def _seeds(cand: jnp.ndarray, num_seeds: int) -> jnp.ndarray:

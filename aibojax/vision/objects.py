@@ -22,6 +22,7 @@ the floor); with the robot-frame pose they are relative to the robot, metres.
 
 from __future__ import annotations
 
+import jax
 import jax.numpy as jnp
 from flax import struct
 
@@ -174,8 +175,8 @@ def _range_from_heights(e_top, e_bottom, z_top, z_bottom, cam_z):
     return roots[jnp.argmin(err)]
 
 
-def _pairs(blobs: Blobs, upper: int, lower: int):
-    """(K, K) bool: blob i of class ``upper`` sits on blob j of class ``lower``."""
+def _stacked(blobs: Blobs, upper, lower):
+    """(K, K) bool: blob i of slot ``upper`` sits on blob j of slot ``lower``."""
     bu, bl = blobs.bbox[upper][:, None], blobs.bbox[lower][None]
     overlap = jnp.minimum(bu[..., 2], bl[..., 2]) - jnp.maximum(bu[..., 0], bl[..., 0]) + 1
     narrow = jnp.minimum(bu[..., 2] - bu[..., 0], bl[..., 2] - bl[..., 0]) + 1
@@ -185,6 +186,27 @@ def _pairs(blobs: Blobs, upper: int, lower: int):
     return stacked & blobs.valid[upper][:, None] & blobs.valid[lower][None]
 
 
+def _beacon(blobs: Blobs, pose, upper, lower, f: Field, intr):
+    """One beacon from its top two bands: found, (2,) position, (i, j) blob slots used."""
+    pairs = _stacked(blobs, upper, lower)
+    flat = jnp.argmax(pairs.reshape(-1))
+    i, j = flat // pairs.shape[1], flat % pairs.shape[1]
+    top_box, bottom_box = blobs.bbox[upper, i], blobs.bbox[lower, j]
+    # Bands cut by the image edge would give a wrong subtended angle.
+    inside = (top_box[1] > 0) & (bottom_box[3] < intr.height - 1)
+    inside &= jnp.minimum(top_box[0], bottom_box[0]) > 0
+    inside &= jnp.maximum(top_box[2], bottom_box[2]) < intr.width - 1
+    ok = pairs[i, j] & inside
+    bands = fieldlib.beacon_band_ranges(f)
+    u_mid = 0.25 * (top_box[0] + top_box[2] + bottom_box[0] + bottom_box[2]) + 0.5
+    e_top, d_top = _elevation(pose, jnp.stack([u_mid, top_box[1] * 1.0]), intr)
+    e_bot, _ = _elevation(pose, jnp.stack([u_mid, bottom_box[3] + 1.0]), intr)
+    dist = _range_from_heights(e_top, e_bot, bands[0, 1], bands[1, 0], pose[2, 3])
+    heading = d_top[:2] / jnp.maximum(jnp.linalg.norm(d_top[:2]), 1e-9)
+    position = pose[:2, 3] + (dist + f.beacon_radius) * heading
+    return ok, jnp.where(ok, position, 0.0), i, j
+
+
 def recognise_landmarks(
     blobs: Blobs,
     pose: jnp.ndarray,
@@ -192,50 +214,33 @@ def recognise_landmarks(
     intr: camera.Intrinsics = camera.ERS7,
 ) -> LandmarkPercepts:
     """Beacons by band order, then goals from the remaining goal-coloured blobs."""
-    bands = fieldlib.beacon_band_ranges(f)
-    z_top, z_bottom = bands[0, 1], bands[1, 0]
-    cam_xy, cam_z = pose[:2, 3], pose[2, 3]
     pink = _slot(ColorClass.PINK)
-    used = {s: jnp.zeros(blobs.valid.shape[1], bool) for s in range(len(BLOB_CLASSES))}
-    found, positions = [], []
-    for band_a, band_b, _ in fieldlib.BEACON_BANDS:
-        upper, lower = _slot(band_a), _slot(band_b)
-        other = lower if upper == pink else upper
-        pairs = _pairs(blobs, upper, lower)
-        flat = jnp.argmax(pairs.reshape(-1))
-        i, j = flat // pairs.shape[1], flat % pairs.shape[1]
-        top_box, bottom_box = blobs.bbox[upper, i], blobs.bbox[lower, j]
-        # Bands cut by the image edge would give a wrong subtended angle.
-        inside = (top_box[1] > 0) & (bottom_box[3] < intr.height - 1)
-        inside &= jnp.minimum(top_box[0], bottom_box[0]) > 0
-        inside &= jnp.maximum(top_box[2], bottom_box[2]) < intr.width - 1
-        ok = pairs[i, j] & inside
-        u_mid = 0.25 * (top_box[0] + top_box[2] + bottom_box[0] + bottom_box[2]) + 0.5
-        e_top, d_top = _elevation(pose, jnp.stack([u_mid, top_box[1] * 1.0]), intr)
-        e_bot, _ = _elevation(pose, jnp.stack([u_mid, bottom_box[3] + 1.0]), intr)
-        dist = _range_from_heights(e_top, e_bot, z_top, z_bottom, cam_z) + f.beacon_radius
-        heading = d_top[:2] / jnp.maximum(jnp.linalg.norm(d_top[:2]), 1e-9)
-        found.append(ok)
-        positions.append(jnp.where(ok, cam_xy + dist * heading, 0.0))
-        k_other = i if other == upper else j
-        used[other] = used[other] | (ok & (jnp.arange(len(used[other])) == k_other))
+    upper = jnp.asarray([_slot(a) for a, _, _ in fieldlib.BEACON_BANDS])
+    lower = jnp.asarray([_slot(b) for _, b, _ in fieldlib.BEACON_BANDS])
+    found, positions, i, j = jax.vmap(lambda up, lo: _beacon(blobs, pose, up, lo, f, intr))(
+        upper, lower
+    )
+    # The goal-coloured band of a found beacon is no goal.
+    other = jnp.where(upper == pink, lower, upper)
+    k_other = jnp.where(upper == pink, j, i)
+    capacity = blobs.valid.shape[1]
+    used = jnp.zeros((len(BLOB_CLASSES), capacity), bool)
+    used = used.at[other, k_other].max(found)
 
-    goal_found, goals = [], []
-    for c in (ColorClass.YELLOW, ColorClass.SKY_BLUE):
-        s = _slot(c)
+    def goal(s):
         cand = blobs.valid[s] & ~used[s]
         k = jnp.argmax(cand)
         box = blobs.bbox[s, k]
         bottom = jnp.stack([0.5 * (box[0] + box[2]) + 0.5, box[3] + 1.0])
         g, g_ok = camera.pixel_to_ground(pose, bottom, intr)
         ok = cand[k] & g_ok
-        goal_found.append(ok)
-        goals.append(jnp.where(ok, g, 0.0))
+        return ok, jnp.where(ok, g, 0.0)
+
+    goals_found, goals = jax.vmap(goal)(
+        jnp.asarray([_slot(ColorClass.YELLOW), _slot(ColorClass.SKY_BLUE)])
+    )
     return LandmarkPercepts(
-        goals_found=jnp.stack(goal_found),
-        goals=jnp.stack(goals),
-        beacons_found=jnp.stack(found),
-        beacons=jnp.stack(positions),
+        goals_found=goals_found, goals=goals, beacons_found=found, beacons=positions
     )
 
 

@@ -176,18 +176,10 @@ def render_params(cfg: VisionConfig) -> render.RenderParams:
     return render.default_render_params(cfg.alpha, cfg.beta, cfg.noise_sigma)
 
 
-@functools.partial(jax.jit, static_argnums=(0, 1))
-def _frames(batch: int, gain_range: tuple, params, key):
-    k_scene, k_render = jax.random.split(key)
-    scene_fn = functools.partial(render.random_scene, gain_range=gain_range)
-    scenes = jax.vmap(scene_fn)(jax.random.split(k_scene, batch))
-    return scenes, render.render_batch(scenes, params, jax.random.split(k_render, batch))
-
-
 def render_frames(cfg: VisionConfig, params: render.RenderParams, key, n: int):
     """``n`` random frames in batches of ``cfg.batch``: (scenes, frames) with leading n."""
     out = [
-        _frames(cfg.batch, (cfg.gain_min, cfg.gain_max), params, k)
+        render.random_frames(cfg.batch, params, k, (cfg.gain_min, cfg.gain_max))
         for k in jax.random.split(key, -(-n // cfg.batch))
     ]
     return jax.tree.map(lambda *x: jnp.concatenate(x)[:n], *out)

@@ -420,9 +420,17 @@ def render_batch(scenes: Scene, params: RenderParams, keys: jax.Array) -> Frame:
     return jax.vmap(render, in_axes=(0, None, 0))(scenes, params, keys)
 
 
-@functools.partial(jax.jit, static_argnums=0)
-def random_frames(batch: int, params: RenderParams, key: jax.Array) -> tuple[Scene, Frame]:
-    """``batch`` random scenes and their rendered frames."""
+@functools.partial(jax.jit, static_argnums=(0, 2))
+def random_scenes(batch: int, key: jax.Array, gain_range: tuple = (0.75, 1.25)) -> Scene:
+    """``batch`` scenes of ``random_scene`` (leading axis B)."""
+    scene_fn = functools.partial(random_scene, gain_range=gain_range)
+    return jax.vmap(scene_fn)(jax.random.split(key, batch))
+
+
+def random_frames(
+    batch: int, params: RenderParams, key: jax.Array, gain_range: tuple = (0.75, 1.25)
+) -> tuple[Scene, Frame]:
+    """``batch`` random scenes and their rendered frames (one compiled render per size)."""
     k_scene, k_render = jax.random.split(key)
-    scenes = jax.vmap(random_scene)(jax.random.split(k_scene, batch))
+    scenes = random_scenes(batch, k_scene, gain_range)
     return scenes, render_batch(scenes, params, jax.random.split(k_render, batch))
