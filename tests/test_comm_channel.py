@@ -35,15 +35,16 @@ def test_collision_rate_matches_slotted_aloha():
     params = channel.channel_params(loss_prob=0.0, bit_error_rate=0.0, num_slots=16)
     sending = jnp.array([True] * 5 + [False] * 3)
     keys = jax.random.split(jax.random.key(1), 4000)
-    slot_keys = jax.vmap(lambda k: jax.random.split(k)[0])(keys)  # as transmit splits
-    hit = np.asarray(jax.vmap(lambda k: channel.collided(k, params, sending))(slot_keys))
+    slot_u = jax.random.uniform(jax.random.key(2), (len(keys), 8))
+    hit = np.asarray(jax.vmap(lambda u: channel.collided(u, params, sending))(slot_u))
     assert not hit[:, 5:].any()  # silent robots never collide
     trials = 5 * len(keys)
     p = 1 - (15 / 16) ** 4  # another of the 4 other senders picked my slot
     assert _binomial_ok(int(hit[:, :5].sum()), trials, p)
     # A collided packet reaches no one.
-    got = jax.vmap(lambda k: channel.transmit(k, params, sending))(keys)
-    got = np.asarray(got)
+    err_u = jax.random.uniform(jax.random.key(3), (len(keys), 8, 8))
+    got = np.asarray(jax.vmap(lambda u, e: channel.deliveries(u, e, params, sending))(slot_u,
+                                                                                      err_u))
     np.testing.assert_array_equal(got[:, :5].any(axis=2), ~hit[:, :5])
 
 
@@ -56,7 +57,7 @@ def test_latency_delays_delivery_and_jits_once():
     @jax.jit
     @chex.assert_max_traces(n=1)
     def step(state, key, msg, sending):
-        return channel.channel_step(state, key, params, msg, sending)
+        return channel.channel_step(state, params, msg, channel.transmit(key, params, sending))
 
     outs = []
     for c in range(5):

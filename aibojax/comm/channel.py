@@ -9,7 +9,8 @@ message_bits``; the checksum catches it and the packet is dropped). Delivered pa
 arrive ``latency`` cycles later through a fixed-length delay line.
 
 Shapes: N senders (all robots on the field); ``delivered[s, r]`` says whether receiver
-``r`` got sender ``s``'s packet. Pure functions of a PRNG key, unbatched over worlds.
+``r`` got sender ``s``'s packet. Pure functions of uniform draws (or of a PRNG key, in
+``transmit``), unbatched over worlds.
 """
 
 from __future__ import annotations
@@ -52,22 +53,32 @@ def packet_error_prob(params: ChannelParams) -> jnp.ndarray:
     return 1.0 - (1.0 - params.loss_prob) * intact
 
 
-def collided(key: jax.Array, params: ChannelParams, sending: jnp.ndarray) -> jnp.ndarray:
-    """(N,) bool: this sender's packet collided with another sender's in its slot."""
-    slot = jax.random.randint(key, sending.shape, 0, jnp.maximum(params.num_slots, 1))
+def collided(slot_u: jnp.ndarray, params: ChannelParams, sending: jnp.ndarray) -> jnp.ndarray:
+    """(N,) bool: this sender's packet collided with another sender's in its slot.
+    ``slot_u``: (N,) uniform [0, 1) draws that pick each sender's slot."""
+    slots = jnp.maximum(params.num_slots, 1)
+    slot = jnp.minimum((slot_u * slots.astype(jnp.float32)).astype(jnp.int32), slots - 1)
     same = (slot[:, None] == slot[None, :]) & sending[:, None] & sending[None, :]
     others = jnp.sum(same, axis=1) - 1
     return sending & (others > 0)
 
 
+def deliveries(slot_u: jnp.ndarray, error_u: jnp.ndarray, params: ChannelParams,
+               sending: jnp.ndarray) -> jnp.ndarray:
+    """Which packets get through: (N, N) bool [sender, receiver], never on the diagonal.
+    ``slot_u`` (N,) and ``error_u`` (N, N) are uniform [0, 1) draws; ``sending`` (N,)."""
+    n = sending.shape[0]
+    ok = error_u >= packet_error_prob(params)
+    heard = sending & ~collided(slot_u, params, sending)
+    return heard[:, None] & ok & ~jnp.eye(n, dtype=bool)
+
+
 def transmit(key: jax.Array, params: ChannelParams, sending: jnp.ndarray) -> jnp.ndarray:
-    """Which packets get through this cycle: (N, N) bool [sender, receiver], never on the
-    diagonal. ``sending``: (N,) bool."""
+    """``deliveries`` with the uniform draws taken from ``key``."""
     k_slot, k_err = jax.random.split(key)
     n = sending.shape[0]
-    ok = jax.random.uniform(k_err, (n, n)) >= packet_error_prob(params)
-    heard = sending & ~collided(k_slot, params, sending)
-    return heard[:, None] & ok & ~jnp.eye(n, dtype=bool)
+    return deliveries(jax.random.uniform(k_slot, (n,)), jax.random.uniform(k_err, (n, n)),
+                      params, sending)
 
 
 @struct.dataclass
@@ -89,11 +100,10 @@ def init_channel(params: ChannelParams, message_template) -> ChannelState:
     )
 
 
-def channel_step(state: ChannelState, key: jax.Array, params: ChannelParams, messages,
-                 sending: jnp.ndarray):
-    """Send this cycle's packets; returns (state, (messages, delivered)) that arrive now:
-    the packets sent ``latency`` cycles ago."""
-    delivered = transmit(key, params, sending)
+def channel_step(state: ChannelState, params: ChannelParams, messages, delivered: jnp.ndarray):
+    """Put this cycle's packets (``delivered`` (N, N) from ``deliveries``) on the delay
+    line; returns (state, (messages, delivered)) that arrive now: those sent
+    ``params.latency`` cycles ago."""
     if params.latency == 0:
         return state, (messages, delivered)
     out = (jax.tree.map(lambda q: q[0], state.messages), state.delivered[0])

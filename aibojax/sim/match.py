@@ -44,6 +44,23 @@ from aibojax.world import model as wmlib
 N = rb.NUM_ROBOTS
 TEAM = np.arange(N) // 4
 MATE_IDS = rb.OBJECT_ROBOT_IDS[:, :3]  # (8, 3) global ids of each robot's teammates
+S = wmlib.NUM_SLOTS
+# Shapes of a tick's uniform draws (detection, collision slot, packet error) and normal
+# draws (range and bearing, motion, kick).
+_U_PARTS = ((N, S), (N,), (N, N))
+_G_PARTS = ((N, S, 2), (N, 5), (2,))
+_U_SIZE = sum(int(np.prod(p)) for p in _U_PARTS)
+_G_SIZE = sum(int(np.prod(p)) for p in _G_PARTS)
+
+
+def _split(flat: jnp.ndarray, parts) -> list[jnp.ndarray]:
+    """Cut a flat draw into arrays of the given shapes."""
+    out, start = [], 0
+    for shape in parts:
+        size = int(np.prod(shape))
+        out.append(flat[start:start + size].reshape(shape))
+        start += size
+    return out
 
 
 @struct.dataclass
@@ -211,7 +228,13 @@ class MatchSimulator:
     def step(self, state: MatchState, params: MatchParams) -> MatchState:
         """One control tick (see the module docstring)."""
         cfg, field = self.cfg, self.field
-        keys = jax.random.split(state.key, 7)
+        keys = jax.random.split(state.key, 4)
+        # All of a tick's noise in one uniform and one normal draw: few PRNG call sites
+        # keep the compiled program small.
+        u = jax.random.uniform(keys[0], (_U_SIZE,))
+        g = jax.random.normal(keys[1], (_G_SIZE,))
+        detect_u, slot_u, error_u = _split(u, _U_PARTS)
+        polar_n, motion_n, kick_n = _split(g, _G_PARTS)
         t = state.tick.astype(jnp.float32) * cfg.dt
         on = ~params.robot_off
         team = jnp.asarray(TEAM)
@@ -226,9 +249,9 @@ class MatchSimulator:
 
         # 2. Sensing.
         objects = rb.object_positions(state.poses, state.ball_xy, field)
-        rel, seen, rel_r = jax.vmap(rb.camera_percepts, in_axes=(0, 0, 0, 0, None, 0))(
-            jax.random.split(keys[0], N), state.poses, state.pan, objects, cfg.perception, on)
-        loc = jax.vmap(loclib.motion_update)(state.loc, jax.random.split(keys[1], N))
+        rel, seen, rel_r = jax.vmap(rb.camera_percepts, in_axes=(0, 0, 0, 0, 0, None, 0))(
+            detect_u, polar_n, state.poses, state.pan, objects, cfg.perception, on)
+        loc = jax.vmap(loclib.motion_update)(state.loc, jax.random.split(keys[2], N))
         loc = jax.vmap(loclib.sensor_update)(loc, state.poses)
         est_pose, est_r = jax.vmap(loclib.estimate)(loc)
         percepts = wmlib.Percepts(time=jnp.full(N, t), pose=est_pose, pose_reliability=est_r,
@@ -250,7 +273,8 @@ class MatchSimulator:
         scheduled = (state.tick % period) == (jnp.arange(N) % period)
         sending = (scheduled | answer | probing) & on
         channel, (pending, delivered) = chlib.channel_step(
-            state.channel, keys[2], params.channel, msg, sending)
+            state.channel, params.channel, msg,
+            chlib.deliveries(slot_u, error_u, params.channel, sending))
 
         # 4. Motion and ball touches.
         free = (state.busy <= 0) & on
@@ -259,7 +283,7 @@ class MatchSimulator:
         dribbling = free & cmd.owns_ball & in_chin & ~kicking
         v_body, omega = jax.vmap(rb.body_velocity, in_axes=(0, None, 0, None))(
             cmd, self.limits, dribbling, cfg.robot.dribble_factor)
-        poses, v_field = rb.move_robots(keys[3], state.poses, v_body, omega, free & ~kicking,
+        poses, v_field = rb.move_robots(motion_n, state.poses, v_body, omega, free & ~kicking,
                                         cfg.dt, cfg.robot, field)
         kick_id = jnp.clip(cmd.kick, 0, len(bh.KICKS) - 1)
         busy = jnp.where(kicking, bh.KICK_DURATION[kick_id], jnp.maximum(state.busy - cfg.dt,
@@ -270,7 +294,7 @@ class MatchSimulator:
         kicked, kk = rb.first_true(kicking & in_chin, ball_dist)
         held, hk = rb.first_true(dribbling, ball_dist)
         held = held & ~kicked
-        ball_xy, ball_vel = self._kick(keys[4], state, poses, cmd, kicked, kk, kick_id)
+        ball_xy, ball_vel = self._kick(kick_n, state, poses, cmd, kicked, kk, kick_id)
         ball_xy = jnp.where(held, rb.chin_point(poses[hk]), ball_xy)
         ball_vel = jnp.where(held, v_field[hk], ball_vel)
         bc = cfg.ball
@@ -314,15 +338,15 @@ class MatchSimulator:
             tick=tick, half=half, poses=poses, busy=busy, pan=pan, ball_xy=ball_xy,
             ball_vel=ball_vel, last_touch=last_touch, wm=wm, loc=loc, links=links,
             channel=channel, pending=pending, pending_delivered=delivered, stats=stats,
-            key=keys[6],
+            key=keys[3],
         )
 
-    def _kick(self, key, state: MatchState, poses, cmd: bh.Command, kicked, kk, kick_id):
-        """Ball (xy, vel) after the kick of robot ``kk`` (when ``kicked``), with noise."""
+    def _kick(self, noise, state: MatchState, poses, cmd: bh.Command, kicked, kk, kick_id):
+        """Ball (xy, vel) after the kick of robot ``kk`` (when ``kicked``); ``noise`` (2,)
+        standard normal draws perturb the kick's angle and speed."""
         bc = self.cfg.ball
-        k_s, k_a = jax.random.split(key)
-        angle = poses[kk, 2] + cmd.kick_angle[kk] + bc.kick_angle_noise * jax.random.normal(k_a)
-        speed = bh.KICK_SPEED[kick_id[kk]] * (1 + bc.kick_speed_noise * jax.random.normal(k_s))
+        angle = poses[kk, 2] + cmd.kick_angle[kk] + bc.kick_angle_noise * noise[0]
+        speed = bh.KICK_SPEED[kick_id[kk]] * (1 + bc.kick_speed_noise * noise[1])
         vel = jnp.maximum(speed, 0.0) * jnp.stack([jnp.cos(angle), jnp.sin(angle)])
         return (jnp.where(kicked, rb.chin_point(poses[kk]), state.ball_xy),
                 jnp.where(kicked, vel, state.ball_vel))

@@ -48,13 +48,13 @@ def object_positions(poses: jnp.ndarray, ball_xy: jnp.ndarray, field: fieldlib.F
     return per_robot
 
 
-def camera_percepts(key: jax.Array, pose: jnp.ndarray, pan: jnp.ndarray,
-                    objects: jnp.ndarray, cfg: PerceptionConfig, on: jnp.ndarray
-                    ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+def camera_percepts(detect_u: jnp.ndarray, polar_noise: jnp.ndarray, pose: jnp.ndarray,
+                    pan: jnp.ndarray, objects: jnp.ndarray, cfg: PerceptionConfig,
+                    on: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """One robot's view: (rel (S, 2) noisy robot-frame positions, seen (S,) bool,
     reliability (S,)). An object is seen when inside the field of view about the head
-    pan, within its range, detected (probability ``detect_prob``) and the robot is on."""
-    k_det, k_r, k_b = jax.random.split(key, 3)
+    pan, within its range, detected (probability ``detect_prob``) and the robot is on.
+    ``detect_u`` (S,) uniform and ``polar_noise`` (S, 2) standard normal draws."""
     s = objects.shape[0]
     rel = wmlib.to_robot(pose, objects)
     dist = jnp.linalg.norm(rel, axis=-1)
@@ -64,10 +64,10 @@ def camera_percepts(key: jax.Array, pose: jnp.ndarray, pan: jnp.ndarray,
     max_range = jnp.full(s, cfg.robot_range).at[wmlib.BALL].set(cfg.ball_range)
     max_range = max_range.at[wmlib.GOALS].set(cfg.landmark_range).at[wmlib.BEACONS].set(
         cfg.landmark_range)
-    detected = jax.random.uniform(k_det, (s,)) < cfg.detect_prob
+    detected = detect_u < cfg.detect_prob
     seen = in_fov & (dist <= max_range) & detected & on
-    d_noisy = dist * (1 + cfg.range_noise * jax.random.normal(k_r, (s,)))
-    b_noisy = bearing + jnp.deg2rad(cfg.bearing_noise_deg) * jax.random.normal(k_b, (s,))
+    d_noisy = dist * (1 + cfg.range_noise * polar_noise[:, 0])
+    b_noisy = bearing + jnp.deg2rad(cfg.bearing_noise_deg) * polar_noise[:, 1]
     noisy = jnp.stack([d_noisy * jnp.cos(b_noisy), d_noisy * jnp.sin(b_noisy)], axis=-1)
     reliability = 0.9 * (1 - 0.5 * jnp.clip(dist / max_range, 0.0, 1.0))
     return noisy, seen, reliability
@@ -87,16 +87,14 @@ def body_velocity(cmd: bh.Command, limits: tuple[float, float, float, float],
     return jnp.stack([c, s]) * speed, jnp.clip(cmd.turn, -1.0, 1.0) * turn
 
 
-def move_robots(key: jax.Array, poses: jnp.ndarray, v_body: jnp.ndarray, omega: jnp.ndarray,
-                moving: jnp.ndarray, dt: float, cfg: RobotConfig, field: fieldlib.Field
-                ) -> tuple[jnp.ndarray, jnp.ndarray]:
+def move_robots(noise: jnp.ndarray, poses: jnp.ndarray, v_body: jnp.ndarray,
+                omega: jnp.ndarray, moving: jnp.ndarray, dt: float, cfg: RobotConfig,
+                field: fieldlib.Field) -> tuple[jnp.ndarray, jnp.ndarray]:
     """Walk all robots one tick with motion noise, separate overlapping robots and keep
-    them on the carpet. v_body (8, 2), omega (8,), moving (8,) bool. Returns (poses
-    (8, 3), field-frame velocities (8, 2))."""
-    k_v, k_w = jax.random.split(key)
-    noise = jax.random.normal(k_v, (NUM_ROBOTS, 2))
-    v = v_body * (1 + cfg.noise_rel * noise) + cfg.noise_abs * noise[:, ::-1]
-    w = omega + cfg.turn_noise * jax.random.normal(k_w, (NUM_ROBOTS,))
+    them on the carpet. noise (8, 5) standard normal; v_body (8, 2), omega (8,), moving
+    (8,) bool. Returns (poses (8, 3), field-frame velocities (8, 2))."""
+    v = v_body * (1 + cfg.noise_rel * noise[:, :2]) + cfg.noise_abs * noise[:, 2:4]
+    w = omega + cfg.turn_noise * noise[:, 4]
     v = jnp.where(moving[:, None], v, 0.0)
     w = jnp.where(moving, w, 0.0)
     mid = poses[:, 2] + 0.5 * w * dt

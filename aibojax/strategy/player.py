@@ -24,7 +24,6 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-import jax
 import jax.numpy as jnp
 from flax import struct
 
@@ -108,14 +107,27 @@ class Player(NamedTuple):
     tell: Callable[[wmlib.WorldModel, bh.Command, GameInfo], Message]
 
 
+def hash_uniform(seed: jnp.ndarray, counter: jnp.ndarray) -> jnp.ndarray:
+    """A uniform [0, 1) number from two uint32 words through an integer mixing hash
+    (Wellons' "lowbias32", two rounds): every robot of a team draws the same level
+    without a PRNG key in the world model, and without a PRNG call in the decision."""
+    x = seed.astype(jnp.uint32) * jnp.uint32(0x9E3779B9) ^ counter.astype(jnp.uint32)
+    for _ in range(2):
+        x = x ^ (x >> 16)
+        x = x * jnp.uint32(0x7FEB352D)
+        x = x ^ (x >> 15)
+        x = x * jnp.uint32(0x846CA68B)
+        x = x ^ (x >> 16)
+    return (x >> 8).astype(jnp.float32) / jnp.float32(1 << 24)
+
+
 def attack_level(params: StrategyParams, tsd: tsdlib.TeamStrategyDatabase,
                  game: GameInfo) -> jnp.ndarray:
     """() float32 attack level from the strategy's source (no fuzzy computation)."""
     diff = (game.own_score - game.opp_score).astype(jnp.float32)
     fuzzy_level, _ = tsdlib.lookup(tsd, diff, game.time / 60.0, params.opponent_strength)
-    bucket = jnp.floor(game.time / params.random_hold_s).astype(jnp.int32)
-    key = jax.random.fold_in(jax.random.key(game.seed, impl="unsafe_rbg"), bucket)
-    random_level = jax.random.uniform(key)
+    bucket = jnp.floor(game.time / params.random_hold_s).astype(jnp.uint32)
+    random_level = hash_uniform(game.seed, bucket)
     return jnp.select([params.mode == FUZZY_TSD, params.mode == FIXED_LEVEL],
                       [fuzzy_level, params.fixed_attack], random_level)
 

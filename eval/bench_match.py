@@ -1,0 +1,108 @@
+"""Benchmark: full two-half 4v4 matches per minute for batches of parallel matches.
+
+    python eval/bench_match.py --out out/bench/match.json [--sizes 1024,4096,16384,65536]
+                               [--ticks 12000] [key=value match-config overrides]
+
+Each batch is one jitted ``vmap`` of ``MatchSimulator.play`` (one ``lax.scan`` over the
+ticks). Compile time is measured apart (AOT ``lower().compile()``), then one timed run.
+The scan body is the same every tick, so a run of ``--ticks`` ticks is scaled to a full
+match of ``2 * half_duration / dt`` ticks (12000 at the defaults); with
+``--ticks 12000`` (the GPU default) the matches are played in full. Figures are also
+given as ratios against a batch of one match measured in the same run. Defaults:
+CPU sizes 1,16,64,256 with 600 ticks; GPU sizes 1,1024,4096,16384,65536 with 12000.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import os
+import platform
+import sys
+import time
+
+import jax
+import jax.numpy as jnp
+
+from aibojax.config import load_config
+from aibojax.io.common import atomic_write_text
+from aibojax.sim.match import MatchSimulator
+from aibojax.sim.match_config import MatchConfig, MatchJobConfig
+from aibojax.strategy.player import named_strategy
+
+
+def bench_size(cfg: MatchConfig, batch: int, ticks: int) -> dict:
+    run_cfg = dataclasses.replace(cfg, half_duration=ticks * cfg.dt / 2)
+    sim = MatchSimulator(run_cfg)
+    one = sim.params(named_strategy("fuzzy_tsd"), named_strategy("all_attack"))
+    params = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), one)
+    play = jax.jit(jax.vmap(sim.play))
+    t0 = time.perf_counter()
+    compiled = play.lower(jax.random.split(jax.random.key(0), batch), params).compile()
+    compile_s = time.perf_counter() - t0
+    keys = jax.random.split(jax.random.key(1), batch)
+    t0 = time.perf_counter()
+    stats, _ = compiled(keys, params)
+    jax.block_until_ready(stats)
+    run_s = time.perf_counter() - t0
+    full_ticks = 2 * int(round(cfg.half_duration / cfg.dt))
+    match_ticks_per_s = batch * ticks / run_s
+    row = {
+        "batch": batch, "ticks": ticks, "compile_s": compile_s, "run_s": run_s,
+        "match_ticks_per_s": match_ticks_per_s, "robot_steps_per_s": 8 * match_ticks_per_s,
+        "full_matches_per_min": 60.0 * match_ticks_per_s / full_ticks,
+        "goals_per_full_match": float(stats.score.sum(axis=1).mean()) * full_ticks / ticks,
+    }
+    mem = compiled.memory_analysis()
+    if mem is not None:
+        row["temp_bytes"] = int(getattr(mem, "temp_size_in_bytes", 0))
+    dev = jax.devices()[0]
+    if hasattr(dev, "memory_stats") and dev.memory_stats():
+        row["peak_device_bytes"] = int(dev.memory_stats().get("peak_bytes_in_use", 0))
+    return row
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", required=True, help="JSON output path")
+    ap.add_argument("--sizes", default=None, help="comma-separated batch sizes")
+    ap.add_argument("--ticks", type=int, default=None, help="ticks timed per match")
+    ap.add_argument("--config", default=None, help="configs/match.yaml (default: built-in)")
+    ap.add_argument("overrides", nargs="*", help="key=value overrides, e.g. match.dt=0.05")
+    args = ap.parse_args(argv)
+    cfg = load_config(MatchJobConfig, args.config, args.overrides).match
+    backend = jax.default_backend()
+    gpu = backend == "gpu"
+    sizes = ([int(s) for s in args.sizes.split(",")] if args.sizes else
+             ([1, 1024, 4096, 16384, 65536] if gpu else [1, 16, 64, 256]))
+    if sizes[0] != 1:
+        sizes = [1] + sizes  # the baseline: one match, same run
+    ticks = args.ticks or (2 * int(round(cfg.half_duration / cfg.dt)) if gpu else 600)
+    rows = [bench_size(cfg, b, ticks) for b in sizes]
+    base = rows[0]["full_matches_per_min"]
+    for r in rows:
+        r["speedup_vs_batch_1"] = r["full_matches_per_min"] / base
+    print(f"backend {backend}, device {jax.devices()[0]}, {platform.processor() or ''} "
+          f"{ticks} ticks timed per match")
+    print(f"{'batch':>7} {'compile s':>10} {'run s':>9} {'match-ticks/s':>14} "
+          f"{'robot-steps/s':>14} {'full matches/min':>17} {'x batch 1':>10}")
+    for r in rows:
+        print(f"{r['batch']:>7} {r['compile_s']:>10.1f} {r['run_s']:>9.2f} "
+              f"{r['match_ticks_per_s']:>14.3g} {r['robot_steps_per_s']:>14.3g} "
+              f"{r['full_matches_per_min']:>17.4g} {r['speedup_vs_batch_1']:>10.1f}")
+    doc = {
+        "benchmark": "match", "date": datetime.datetime.now(datetime.UTC).isoformat(),
+        "backend": backend, "device": str(jax.devices()[0]),
+        "device_kind": jax.devices()[0].device_kind, "machine": platform.machine(),
+        "cpu_count": os.cpu_count(), "jax": jax.__version__,
+        "ticks_timed": ticks, "config": dataclasses.asdict(cfg), "rows": rows,
+        "target": "10000 full matches per minute on one H100",
+    }
+    atomic_write_text(args.out, json.dumps(doc, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
