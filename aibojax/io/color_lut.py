@@ -62,7 +62,12 @@ def read_color_lut(header_path: str | os.PathLike) -> tuple[np.ndarray, dict]:
     name = doc.get("data_file")
     if not isinstance(name, str) or Path(name).name != name:
         raise TableError(f"{header_path}: field 'data_file' must be a plain file name")
-    data = (header_path.parent / name).read_bytes()
+    try:
+        data = (header_path.parent / name).read_bytes()
+    except FileNotFoundError:
+        raise TableError(
+            f"{header_path}: field 'data_file' names {name}, which is missing"
+        ) from None
     if len(data) != int(np.prod(SHAPE)):
         raise TableError(
             f"{header_path.parent / name}: {len(data)} bytes, expected {int(np.prod(SHAPE))}"

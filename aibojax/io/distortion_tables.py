@@ -24,6 +24,13 @@ def write_distortion_tables(
 ) -> dict:
     """Write the tables atomically; returns the written document."""
     radius, actual = np.asarray(radius), np.asarray(actual)
+    for key, v in (("alpha", alpha), ("beta", beta)):
+        v = np.asarray(v, dtype=np.float64)
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise TableError(f"{path}: field '{key}' must be 3 finite numbers, got {v.tolist()}")
+    for key, a in (("radius", radius), ("actual", actual)):
+        if a.dtype != np.uint8:
+            raise TableError(f"{path}: field '{key}' must be uint8, got {a.dtype}")
     _check_arrays(
         path,
         radius,
@@ -54,26 +61,35 @@ def read_distortion_tables(path: str | os.PathLike) -> dict:
         raise TableError(f"{path}: field 'components' is {doc.get('components')!r}")
     out = {}
     for key in ("alpha", "beta"):
-        v = np.asarray(doc.get(key), dtype=object)
-        if v.shape != (3,) or not all(isinstance(x, (int, float)) for x in v):
-            raise TableError(f"{path}: field '{key}' must be 3 numbers, got {doc.get(key)!r}")
-        out[key] = v.astype(np.float64)
+        v = doc.get(key)
+        numbers = isinstance(v, list) and all(_is_number(x) for x in v)
+        if not numbers or len(v) != 3 or not np.all(np.isfinite(v)):
+            raise TableError(f"{path}: field '{key}' must be 3 finite numbers, got {v!r}")
+        out[key] = np.asarray(v, np.float64)
     for key in ("width", "height", "num_radii"):
-        if not isinstance(doc.get(key), int) or doc[key] <= 0:
+        if not _is_number(doc.get(key)) or not isinstance(doc[key], int) or doc[key] <= 0:
             raise TableError(f"{path}: field '{key}' must be a positive integer")
     radius, actual = (_uint8_array(path, doc, k) for k in ("radius", "actual"))
     _check_arrays(path, radius, actual, doc["width"], doc["height"])
-    if actual.shape[1] != doc["num_radii"] or radius.max() >= doc["num_radii"]:
-        raise TableError(f"{path}: field 'radius' indexes past num_radii={doc['num_radii']}")
+    if actual.shape[1] != doc["num_radii"]:
+        raise TableError(
+            f"{path}: field 'actual' has {actual.shape[1]} rows, num_radii is {doc['num_radii']}"
+        )
     out.update(radius=radius, actual=actual)
     return out
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
 def _uint8_array(path, doc: dict, key: str) -> np.ndarray:
     try:
-        a = np.asarray(doc.get(key), dtype=np.int64)
+        a = np.asarray(doc.get(key))
     except (TypeError, ValueError):
-        raise TableError(f"{path}: field '{key}' is not a rectangular integer array") from None
+        a = None  # ragged nesting
+    if a is None or a.dtype.kind not in "iu":
+        raise TableError(f"{path}: field '{key}' is not a rectangular integer array")
     if a.size and (a.min() < 0 or a.max() > 255):
         raise TableError(f"{path}: field '{key}' has values outside 0..255")
     return a.astype(np.uint8)
@@ -88,3 +104,5 @@ def _check_arrays(path, radius: np.ndarray, actual: np.ndarray, width: int, heig
         raise TableError(
             f"{path}: field 'actual' has shape {actual.shape}, expected (3, num_radii, 256)"
         )
+    if radius.max() >= actual.shape[1]:
+        raise TableError(f"{path}: field 'radius' indexes past num_radii={actual.shape[1]}")
