@@ -34,7 +34,7 @@ from aibojax.comm.message import Inbox, Message
 from aibojax.sim import ball as balllib
 from aibojax.sim import referee
 from aibojax.sim import robots as rb
-from aibojax.sim.match_config import MatchConfig, RobotConfig, probe_lead
+from aibojax.sim.match_config import MatchConfig, probe_lead
 from aibojax.strategy import behaviors as bh
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
@@ -124,34 +124,12 @@ class Snapshot:
     leds: jnp.ndarray
 
 
-def walk_limits(cfg: RobotConfig) -> tuple[float, float, float, float]:
-    """(forward, backward, side, turn) limits in m/s and rad/s: from the walk table's
-    measured mean speeds when ``cfg.walk_table`` is set (straight ahead, straight back,
-    and within 15 degrees of sideways), else the config's defaults."""
-    fwd, back, side = cfg.forward_speed, cfg.backward_speed, cfg.side_speed
-    if cfg.walk_table is not None:
-        from aibojax.io.walk_table import load_walk_table
-
-        table = load_walk_table(cfg.walk_table)
-        theta = np.abs(np.asarray(table.theta))
-        forward = np.asarray(table.direction) == "forward"
-        near = np.deg2rad(15.0)
-
-        def best(mask, default):
-            return float(np.max(table.speed_mean[mask])) if mask.any() else default
-
-        fwd = best(forward & (theta <= near), fwd)
-        back = best(~forward & (theta <= near), back)
-        side = best(np.abs(theta - np.pi / 2) <= near, side)
-    return fwd, back, side, cfg.turn_rate
-
-
 def default_player(cfg: MatchConfig, field: fieldlib.Field = fieldlib.DEFAULT_FIELD,
                    tsd: tsdlib.TeamStrategyDatabase | None = None) -> pl.Player:
     """The seed's player with the simulator's walk speed and ball friction."""
     return pl.make_default_player(
         tsdlib.build_tsd() if tsd is None else tsd, field,
-        walk_speed=walk_limits(cfg.robot)[0], ball_decel=cfg.ball.decel,
+        walk_speed=rb.walk_limits(cfg.robot)[0], ball_decel=cfg.ball.decel,
         forget_s=cfg.ball_forget)
 
 
@@ -179,7 +157,7 @@ class MatchSimulator:
             raise ValueError(f"trace_every = {trace_every} must divide the match's "
                              f"{self.num_ticks} ticks")
         self.trace_every = trace_every
-        self.limits = walk_limits(cfg.robot)
+        self.limits = rb.walk_limits(cfg.robot)
         self.probe_lead = probe_lead(cfg.comm)
 
     def params(self, team0: pl.StrategyParams, team1: pl.StrategyParams, seed: int = 0,

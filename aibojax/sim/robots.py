@@ -12,6 +12,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax import field as fieldlib
+from aibojax.config import ConfigError
+from aibojax.io.common import TableError
+from aibojax.io.walk_table import load_walk_table
 from aibojax.sim.match_config import PerceptionConfig, RobotConfig
 from aibojax.strategy import behaviors as bh
 from aibojax.world import model as wmlib
@@ -21,6 +24,10 @@ CHIN_OFFSET = 0.13  # m, ball centre ahead of the robot centre when held
 # The body the ball bounces off is narrower than the robot-robot collision disc, so a
 # ball under the chin does not touch it.
 BALL_CONTACT_RADIUS = 0.085  # m
+# Walk-table entries that set a speed limit: within this angle of the axis (rad), and
+# falling in at most this fraction of worlds (a walk that falls is not one to plan with).
+WALK_AXIS_TOLERANCE = float(np.deg2rad(15.0))
+WALK_MAX_FALL_RATE = 0.2
 
 
 def _object_robot_ids() -> np.ndarray:
@@ -71,6 +78,36 @@ def camera_percepts(detect_u: jnp.ndarray, polar_noise: jnp.ndarray, pose: jnp.n
     noisy = jnp.stack([d_noisy * jnp.cos(b_noisy), d_noisy * jnp.sin(b_noisy)], axis=-1)
     reliability = 0.9 * (1 - 0.5 * jnp.clip(dist / max_range, 0.0, 1.0))
     return noisy, seen, reliability
+
+
+def walk_limits(cfg: RobotConfig) -> tuple[float, float, float, float]:
+    """(forward, backward, side, turn) speed limits in m/s and rad/s.
+
+    With ``cfg.walk_table`` set, each of the first three is the best measured mean speed
+    (``speed_mean``) among the table's entries that walk within ``WALK_AXIS_TOLERANCE``
+    of straight ahead, straight back or sideways, and whose robots fell in at most
+    ``WALK_MAX_FALL_RATE`` of the worlds. An entry walks along ``theta``, turned by pi
+    when its ``direction`` is "backward" (as ``aibojax.sim.walk_env`` commands it). A
+    direction the table does not cover, and the turn rate (walk tables measure no
+    turning), keep the config's values.
+    """
+    limits = [cfg.forward_speed, cfg.backward_speed, cfg.side_speed]
+    if cfg.walk_table is None:
+        return (*limits, cfg.turn_rate)
+    try:
+        table = load_walk_table(cfg.walk_table)
+    except (TableError, OSError) as e:
+        raise ConfigError(f"config key 'match.robot.walk_table' = {cfg.walk_table!r}: "
+                          f"{e}") from None
+    heading = np.abs(np.angle(np.exp(1j * (
+        np.asarray(table.theta) + np.pi * (np.asarray(table.direction) == "backward")))))
+    usable = (np.asarray(table.fall_rate) <= WALK_MAX_FALL_RATE) & (
+        np.asarray(table.speed_mean) > 0)
+    for i, axis in enumerate((0.0, np.pi, np.pi / 2)):
+        near = usable & (np.abs(heading - axis) <= WALK_AXIS_TOLERANCE)
+        if near.any():
+            limits[i] = float(np.max(np.asarray(table.speed_mean)[near]))
+    return (*limits, cfg.turn_rate)
 
 
 def body_velocity(cmd: bh.Command, limits: tuple[float, float, float, float],
