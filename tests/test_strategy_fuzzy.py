@@ -1,8 +1,6 @@
 """Fuzzy team strategy and the Team Strategy Database, against the seed's worked examples,
-closed-form centroids, an independent NumPy/SciPy Mamdani evaluation, and the exported
-table's loader."""
-
-import json
+closed-form centroids and an independent NumPy/SciPy Mamdani evaluation (the TSD export:
+``test_io_strategy_db.py``)."""
 
 import chex
 import jax
@@ -11,8 +9,6 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from aibojax.io.common import TableError
-from aibojax.io.strategy_db import export_tsd, load_tsd
 from aibojax.strategy import fuzzy, tsd
 
 
@@ -118,36 +114,3 @@ def test_formation_targets_shift_field_slots_only(database):
     np.testing.assert_allclose(np.asarray(t[0]), base[0])
     np.testing.assert_allclose(np.asarray(t[1:]), base[1:] + tsd.BALL_FOLLOW[2] * np.asarray(
         ball), atol=1e-6)
-
-
-def test_export_round_trip_and_corruption(tmp_path, database):
-    path = tmp_path / "tsd.json"
-    export_tsd(path, tsd.to_arrays(database))
-    loaded = load_tsd(path)
-    for name, value in tsd.to_arrays(database).items():
-        np.testing.assert_array_equal(loaded[name], value)
-    back = tsd.from_arrays(loaded)
-    assert float(tsd.lookup(back, -2, 19, 0.5)[0]) == float(tsd.lookup(database, -2, 19, 0.5)[0])
-
-    doc = json.loads(path.read_text())
-    doc["attack_level"][0][0][0] = 0.123  # edited without updating the checksum
-    path.write_text(json.dumps(doc))
-    with pytest.raises(TableError, match="checksum"):
-        load_tsd(path)
-    path.write_text(path.read_text()[:100])
-    with pytest.raises(TableError, match="truncated"):
-        load_tsd(path)
-
-
-def test_export_rejects_bad_arrays_naming_the_field(tmp_path, database):
-    arrays = tsd.to_arrays(database)
-    bad = dict(arrays, level=arrays["level"] + 7)
-    with pytest.raises(TableError, match="'level'"):
-        export_tsd(tmp_path / "x.json", bad)
-    bad = dict(arrays, formations=arrays["formations"][:, :3])
-    with pytest.raises(TableError, match="'formations'"):
-        export_tsd(tmp_path / "x.json", bad)
-    bad = dict(arrays, minutes=arrays["minutes"][::-1])
-    with pytest.raises(TableError, match="'minutes'"):
-        export_tsd(tmp_path / "x.json", bad)
-    assert not (tmp_path / "x.json").exists()
