@@ -34,17 +34,17 @@ def test_measured_loss_matches_configured_rate():
 def test_collision_rate_matches_slotted_aloha():
     params = channel.channel_params(loss_prob=0.0, bit_error_rate=0.0, num_slots=16)
     sending = jnp.array([True] * 5 + [False] * 3)
-    keys = jax.random.split(jax.random.key(1), 4000)
-    slot_u = jax.random.uniform(jax.random.key(2), (len(keys), 8))
-    hit = np.asarray(jax.vmap(lambda u: channel.collided(u, params, sending))(slot_u))
+    cycles = 4000
+    slot_u = jax.random.uniform(jax.random.key(2), (cycles, 8))
+    hit = np.asarray(jax.jit(jax.vmap(lambda u: channel.collided(u, params, sending)))(slot_u))
     assert not hit[:, 5:].any()  # silent robots never collide
-    trials = 5 * len(keys)
+    trials = 5 * cycles
     p = 1 - (15 / 16) ** 4  # another of the 4 other senders picked my slot
     assert _binomial_ok(int(hit[:, :5].sum()), trials, p)
     # A collided packet reaches no one.
-    err_u = jax.random.uniform(jax.random.key(3), (len(keys), 8, 8))
-    got = np.asarray(jax.vmap(lambda u, e: channel.deliveries(u, e, params, sending))(slot_u,
-                                                                                      err_u))
+    err_u = jax.random.uniform(jax.random.key(3), (cycles, 8, 8))
+    got = np.asarray(jax.jit(jax.vmap(lambda u, e: channel.deliveries(u, e, params, sending)))(
+        slot_u, err_u))
     np.testing.assert_array_equal(got[:, :5].any(axis=2), ~hit[:, :5])
 
 
