@@ -1,0 +1,59 @@
+"""Round-robin schedule and statistics against SciPy's Wilson and Student-t intervals,
+on synthetic match results (no simulation)."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from aibojax.sim import tournament
+from aibojax.sim.match import MatchStats
+
+NAMES = ("fuzzy_tsd", "all_attack", "all_defence")
+
+
+def _stats(score: np.ndarray) -> MatchStats:
+    m = len(score)
+    zeros2 = np.zeros((m, 2), np.int32)
+    return MatchStats(score=score, possession_ticks=zeros2, kicks=zeros2,
+                      outs=np.zeros(m, np.int32), dead_link_ticks=np.zeros(m, np.int32))
+
+
+def test_schedule_plays_every_pairing_n_times_from_both_ends():
+    sched = tournament.round_robin(NAMES, n=6, seed=3)
+    assert sched.pairings == ((0, 1), (0, 2), (1, 2))
+    np.testing.assert_array_equal(np.bincount(sched.pairing), [6, 6, 6])
+    for p in range(3):
+        assert sched.a_is_team0[sched.pairing == p].sum() == 3
+    assert len(set(sched.seed.tolist())) == len(sched.seed)  # every match its own seed
+
+
+@pytest.mark.parametrize("k,n", [(0, 8), (3, 8), (8, 8), (17, 40)])
+def test_wilson_interval_matches_scipy(k, n):
+    ci = stats.binomtest(k, n).proportion_ci(0.95, method="wilson")
+    np.testing.assert_allclose(tournament.wilson_interval(k, n), (ci.low, ci.high), atol=1e-6)
+
+
+def test_summary_counts_from_a_side_with_scipy_intervals():
+    sched = tournament.round_robin(NAMES, n=6)
+    rng = np.random.default_rng(0)
+    score = rng.integers(0, 4, size=(len(sched.pairing), 2)).astype(np.int32)
+    summary = tournament.summarize(sched, _stats(score))
+    for p, rec in enumerate(summary["pairings"]):
+        sel = sched.pairing == p
+        a_goals = np.where(sched.a_is_team0[sel], score[sel, 0], score[sel, 1])
+        b_goals = np.where(sched.a_is_team0[sel], score[sel, 1], score[sel, 0])
+        gd = a_goals - b_goals
+        assert (rec["a"], rec["b"]) == (NAMES[sched.pairings[p][0]], NAMES[sched.pairings[p][1]])
+        assert (rec["wins"], rec["draws"], rec["losses"]) == (
+            (gd > 0).sum(), (gd == 0).sum(), (gd < 0).sum())
+        assert rec["mean_goal_diff"] == pytest.approx(gd.mean())
+        if gd.std() > 0:
+            lo, hi = stats.t.interval(0.95, len(gd) - 1, loc=gd.mean(), scale=stats.sem(gd))
+            np.testing.assert_allclose(rec["mean_goal_diff_ci95"], (lo, hi), rtol=1e-9)
+        assert rec["mean_goals_per_match"] == pytest.approx(score[sel].sum(axis=1).mean())
+    # Per strategy: every match it played, from its own side; the records add up.
+    total = sum(r["wins"] + r["draws"] + r["losses"] for r in summary["strategies"].values())
+    assert total == 2 * len(sched.pairing)
+    wins = sum(r["wins"] for r in summary["strategies"].values())
+    losses = sum(r["losses"] for r in summary["strategies"].values())
+    assert wins == losses
