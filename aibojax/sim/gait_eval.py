@@ -93,6 +93,7 @@ def evaluate_gaits(
     backend: str = "mjx",
     randomization: Randomization = Randomization(),
     warmup: float = 1.0,
+    world_ids: jax.Array | None = None,
 ) -> GaitResult:
     """Run B gaits in B randomized worlds at once and measure each.
 
@@ -100,11 +101,14 @@ def evaluate_gaits(
       world: the walk world (``WalkWorld.create``).
       params_batch: (B, D) walk parameter vectors (``WalkParams`` flat view), clipped to
         their bounds.
-      key: PRNG key; world b is drawn from ``fold_in(key, b)``.
+      key: PRNG key; world b is drawn from ``fold_in(key, world_ids[b])``.
       seconds: simulated time per world, including ``warmup`` seconds not measured.
-      command: the walk command (default: straight forward at full speed).
+      command: the walk command (default: straight forward at full speed): one for all
+        worlds (scalar fields), or one per world (fields with a leading (B,) axis).
       backend: "mjx" (vmapped MJX, jittable, for accelerators) or "mujoco" (C MuJoCo
         through ``mujoco.rollout`` on all CPU threads).
+      world_ids: (B,) int, which randomized world each gait meets (default ``arange(B)``);
+        equal ids give common random worlds, e.g. for comparing policies fairly.
 
     Returns:
       ``GaitResult`` with (B,) arrays.
@@ -114,38 +118,58 @@ def evaluate_gaits(
         raise ValueError(f"params_batch must be (B, D), got shape {params_batch.shape}")
     if not 0 <= warmup < seconds:
         raise ValueError(f"warmup {warmup} must be in [0, seconds={seconds})")
-    command = WalkCommand() if command is None else command
+    command = per_world_commands(WalkCommand() if command is None else command,
+                                 params_batch.shape[0])
+    batch = params_batch.shape[0]
+    world_ids = jnp.arange(batch) if world_ids is None else jnp.asarray(world_ids, jnp.int32)
+    if world_ids.shape != (batch,):
+        raise ValueError(f"world_ids has shape {world_ids.shape}; expected ({batch},)")
     n_frames = _frames(seconds)
     if backend == "mjx":
-        return _evaluate_mjx(world, params_batch, key, command, n_frames, randomization,
-                             _frames(warmup))
+        return _evaluate_mjx(world, params_batch, key, world_ids, command, n_frames,
+                             randomization, _frames(warmup))
     if backend == "mujoco":
-        ctrls, worlds = _prepare(world, params_batch, key, command, n_frames, randomization)
+        ctrls, worlds = _prepare(world, params_batch, key, world_ids, command, n_frames,
+                                 randomization)
         pos, quat = _mujoco_trajectories(world, np.asarray(ctrls), worlds)
         return _metrics(pos, quat, command, _frames(warmup))
     raise ValueError(f"backend {backend!r} unknown; use 'mjx' or 'mujoco'")
 
 
+def per_world_commands(command: WalkCommand, batch: int) -> WalkCommand:
+    """``command`` with every field float32 and carrying a leading (batch,) axis.
+
+    float32 throughout (no weak types), so a command built from Python floats and one
+    built from arrays share one compiled program.
+    """
+    command = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), command)
+    if command.theta.ndim == 0:
+        return jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), command)
+    if command.theta.shape != (batch,):
+        raise ValueError(f"command.theta has shape {command.theta.shape}; expected () or ({batch},)")
+    return command
+
+
 @jax.jit(static_argnames=("world", "n_frames", "randomization"))
-def _prepare(world, params_batch, key, command, n_frames, randomization):
+def _prepare(world, params_batch, key, world_ids, command, n_frames, randomization):
     """Per-world randomization draws and command sequences for a batch of gaits."""
-    keys = jax.vmap(lambda b: jax.random.fold_in(key, b))(jnp.arange(params_batch.shape[0]))
+    keys = jax.vmap(lambda b: jax.random.fold_in(key, b))(world_ids)
     worlds = jax.vmap(lambda k: sample_world(k, randomization))(keys)
-    ctrls = jax.vmap(lambda p: gait_controls(world, p, command, n_frames))(params_batch)
+    ctrls = jax.vmap(lambda p, c: gait_controls(world, p, c, n_frames))(params_batch, command)
     return ctrls, worlds
 
 
 @jax.jit(static_argnames=("warmup_frames",))
 def _metrics(pos, quat, command, warmup_frames):
-    return jax.vmap(trajectory_metrics, in_axes=(0, 0, None, None))(
-        pos, quat, command, warmup_frames
-    )
+    return jax.vmap(trajectory_metrics, in_axes=(0, 0, 0, None))(pos, quat, command, warmup_frames)
 
 
 @jax.jit(static_argnames=("world", "n_frames", "randomization", "warmup_frames"))
-def _evaluate_mjx(world, params_batch, key, command, n_frames, randomization, warmup_frames):
+def _evaluate_mjx(world, params_batch, key, world_ids, command, n_frames, randomization,
+                  warmup_frames):
     """The whole MJX evaluation as one program (jittable end to end, vmapped over worlds)."""
-    ctrls, worlds = _prepare(world, params_batch, key, command, n_frames, randomization)
+    ctrls, worlds = _prepare(world, params_batch, key, world_ids, command, n_frames,
+                             randomization)
     pos, quat = jax.vmap(lambda c, w: mjx_rollout(world, c, w))(ctrls, worlds)
     return _metrics(pos, quat, command, warmup_frames)
 

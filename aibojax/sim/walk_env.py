@@ -13,7 +13,7 @@ Actions:
 One env step is one 8 ms control frame of ``substeps`` physics steps. The commanded
 joint targets are rate limited to Sony's maximum joint speeds. Reward terms are logged
 one by one as ``metrics["reward/<term>"]``. A fall ends the episode; a world whose state
-turns non-finite is ended too, its last finite state kept, and counted in
+turns non-finite is ended too, replaced by a standing robot, and counted in
 ``metrics["nonfinite"]``.
 """
 
@@ -113,7 +113,7 @@ class WalkEnv(Env):
         zero = jnp.zeros(())
         metrics = {f"reward/{k}": zero for k in dataclasses.asdict(self.config.reward)}
         metrics.update(nonfinite=zero, speed=zero, fell=zero)
-        return State(data, self._obs(data, info), zero, zero, metrics, info)
+        return State(data, self._obs(data.qpos, data.qvel, info), zero, zero, metrics, info)
 
     def _targets(self, action: jax.Array, info: dict):
         if self.config.mode == "gait":
@@ -123,51 +123,69 @@ class WalkEnv(Env):
         targets = self._stand_legs + self.config.joint_action_scale * jnp.clip(action, -1.0, 1.0)
         return jnp.clip(targets, self._lo, self._hi), info["period"]
 
-    def step(self, state: State, action: jax.Array) -> State:
-        info = state.info
-        model = self.world.mjx_model_for(info["world"])
+    def control(self, action: jax.Array, ctrl: jax.Array, info: dict):
+        """Leg commands of one frame: (nu,) ctrl with the rate-limited targets, and the
+        gait period (for the phase observation)."""
         targets, period = self._targets(action, info)
-        prev = state.pipeline_state.ctrl[:12]
-        ctrl = prev + jnp.clip(targets - prev, -self._max_step, self._max_step)
-        data = state.pipeline_state.replace(ctrl=state.pipeline_state.ctrl.at[:12].set(ctrl))
-        data = jax.lax.fori_loop(0, self.world.substeps, lambda _, d: mjx.step(model, d), data)
+        prev = ctrl[:12]
+        legs = prev + jnp.clip(targets - prev, -self._max_step, self._max_step)
+        return ctrl.at[:12].set(legs), period
 
-        finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
-        data = jax.tree.map(lambda new, old: jnp.where(finite, new, old), data, state.pipeline_state)
-        info = {**info, "time": info["time"] + self.dt, "last_action": action, "period": period}
-        terms, fell = self._reward_terms(data, action, state.info["last_action"])
+    def outcome(self, qpos, qvel, action, info: dict, period):
+        """Everything after the physics of a frame, from (nq,) qpos and (nv,) qvel alone
+        (so the C MuJoCo gymnasium path shares it): obs, reward, done, metrics, info."""
+        finite = jnp.all(jnp.isfinite(qpos)) & jnp.all(jnp.isfinite(qvel))
+        qpos, qvel = jnp.nan_to_num(qpos), jnp.nan_to_num(qvel)
+        new_info = {**info, "time": info["time"] + self.dt, "last_action": action, "period": period}
+        terms, fell = self._reward_terms(qpos, qvel, action, info["last_action"])
         weights = dataclasses.asdict(self.config.reward)
         reward = jnp.where(finite, sum(weights[k] * v for k, v in terms.items()), 0.0)
         done = (fell | ~finite).astype(jnp.float32)
         metrics = {f"reward/{k}": weights[k] * v for k, v in terms.items()}
         metrics.update(
             nonfinite=(~finite).astype(jnp.float32),
-            speed=self._velocity(data)[0],
+            speed=self._velocity(qpos, qvel)[0],
             fell=fell.astype(jnp.float32),
         )
+        return self._obs(qpos, qvel, new_info), reward, done, metrics, new_info, finite
+
+    def step(self, state: State, action: jax.Array) -> State:
+        info = state.info
+        model = self.world.mjx_model_for(info["world"])
+        ctrl, period = self.control(action, state.pipeline_state.ctrl, info)
+        data = state.pipeline_state.replace(ctrl=ctrl)
+        data = jax.lax.fori_loop(0, self.world.substeps, lambda _, d: mjx.step(model, d), data)
+        obs, reward, done, metrics, info, finite = self.outcome(
+            data.qpos, data.qvel, action, info, period
+        )
+        # A non-finite world is replaced by a standing robot (no physics step needed), so
+        # NaNs never reach observations, rewards or the batch around it.
+        standing = self.reset(info["rng"])
+        data = jax.tree.map(lambda new, safe: jnp.where(finite, new, safe), data,
+                            standing.pipeline_state)
+        obs = jnp.where(finite, obs, standing.obs)
         return state.replace(
-            pipeline_state=data, obs=self._obs(data, info), reward=reward, done=done,
-            metrics=metrics, info=info,
+            pipeline_state=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info
         )
 
     def _direction(self):
         sign = 1.0 - 2.0 * self.command.backward
         return sign * jnp.stack([jnp.cos(self.command.theta), jnp.sin(self.command.theta)])
 
-    def _velocity(self, data):
+    def _velocity(self, qpos, qvel):
         """Body-frame planar velocity (along, across the commanded direction), m/s."""
-        v = quat_rotate_inverse(data.qpos[3:7], data.qvel[:3])
+        v = quat_rotate_inverse(qpos[3:7], qvel[:3])
         e = self._direction()
         return jnp.stack([v[0] * e[0] + v[1] * e[1], -v[0] * e[1] + v[1] * e[0]])
 
-    def _reward_terms(self, data, action, last_action):
-        up_z, _, roll, pitch = torso_up_and_yaw(data.qpos[3:7])
-        fell = (data.qpos[2] < FALL_HEIGHT) | (up_z < FALL_UP_Z)
-        along, across = self._velocity(data)
+    def _reward_terms(self, qpos, qvel, action, last_action):
+        up_z, _, roll, pitch = torso_up_and_yaw(qpos[3:7])
+        fell = (qpos[2] < FALL_HEIGHT) | (up_z < FALL_UP_Z)
+        along, across = self._velocity(qpos, qvel)
         terms = {
             "forward": along,
             "drift": -jnp.abs(across),
-            "yaw_rate": -jnp.abs(data.qvel[5]),
+            "yaw_rate": -jnp.abs(qvel[5]),
             "orientation": -(roll**2 + pitch**2),
             "fall": -fell.astype(jnp.float32),
             "alive": 1.0 - fell.astype(jnp.float32),
@@ -175,18 +193,18 @@ class WalkEnv(Env):
         }
         return terms, fell
 
-    def _obs(self, data, info) -> jax.Array:
-        quat = data.qpos[3:7]
+    def _obs(self, qpos, qvel, info) -> jax.Array:
+        quat = qpos[3:7]
         phase = 2.0 * jnp.pi * info["time"] / info["period"]
         e = self._direction()
         return jnp.concatenate(
             [
-                data.qpos[LEG_QPOS] - self._stand_legs,
-                0.1 * data.qvel[LEG_QVEL],
+                qpos[LEG_QPOS] - self._stand_legs,
+                0.1 * qvel[LEG_QVEL],
                 quat_rotate_inverse(quat, jnp.array([0.0, 0.0, -1.0])),
-                quat_rotate_inverse(quat, data.qvel[:3]),
-                0.25 * data.qvel[3:6],
-                data.qpos[2:3],
+                quat_rotate_inverse(quat, qvel[:3]),
+                0.25 * qvel[3:6],
+                qpos[2:3],
                 jnp.stack([jnp.sin(phase), jnp.cos(phase)]),
                 e,
                 jnp.ones(1),

@@ -1,0 +1,264 @@
+"""Learn walk parameters for every cell by policy gradient, with checkpoints and exports.
+
+``train(config, out_dir)`` runs the Kohl & Stone learner (``aibojax.learn.pg``) on all
+cells of ``config.cells`` at once: each iteration scores C cells x (t + 1) policies x k
+worlds in one batched evaluation. The jittable halves ``pg_propose``/``pg_update`` run
+around the evaluation, which may be C MuJoCo on CPU threads (not traceable) or MJX.
+
+Outputs in ``out_dir``:
+  config.yaml          the resolved config
+  log.csv              one row per iteration and cell: score, each fitness term, ...
+  tb/                  the same as tensorboard scalars
+  ckpt/                orbax checkpoints of the whole training state (resume point)
+  learning_curve.png   score and speed against iteration, per cell
+  walk_table.json/.csv the learned table (``aibojax.io.walk_table``), each entry measured
+                       in ``final_eval_worlds`` fresh randomized worlds
+  summary.json         headline numbers (best forward speed, wall-clock, steps/s)
+
+A killed run restarted with the same config and ``out_dir`` resumes from the latest
+checkpoint and ends with the same parameters as an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from tqdm import tqdm
+
+from aibojax.config import ConfigError, config_to_dict, dump_config, one_of, positive
+from aibojax.io.common import atomic_write_text, write_json_document
+from aibojax.io.walk_table import WalkTable, config_hash, utc_now, write_walk_table
+from aibojax.learn.checkpoint import TrainingCheckpoints
+from aibojax.learn.pg import PGConfig, PGState, pg_init, pg_propose, pg_update
+from aibojax.learn.walk_objective import TERMS, CellGrid, Cells, WalkObjective
+from aibojax.motion.walk import DEFAULT_VECTOR, EPSILON, LOWER, PARAM_NAMES, PARAM_UNITS, UPPER
+from aibojax.sim.randomization import Randomization
+from aibojax.sim.world import WalkWorld
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnerConfig:
+    """Policy-gradient settings; bounds and perturbations come from ``WalkParams``."""
+
+    num_policies: int = dataclasses.field(default=15, metadata=positive())  # t
+    step_size: float = dataclasses.field(default=2.0, metadata=positive())  # in epsilons
+    optimizer: str = dataclasses.field(default="sgd", metadata=one_of("sgd", "adam"))
+    epsilon_scale: float = dataclasses.field(default=1.0, metadata=positive())
+
+
+@dataclasses.dataclass(frozen=True)
+class WalkTrainConfig:
+    """The walk-learning job (``configs/walk.yaml``)."""
+
+    seed: int = 0
+    iterations: int = dataclasses.field(default=30, metadata=positive())
+    cells: CellGrid = CellGrid()
+    learner: LearnerConfig = LearnerConfig()
+    worlds_per_policy: int = dataclasses.field(default=2, metadata=positive())  # k
+    episode_seconds: float = dataclasses.field(default=3.0, metadata=positive())
+    warmup_seconds: float = dataclasses.field(default=1.0, metadata=positive())
+    backend: str = dataclasses.field(default="mujoco", metadata=one_of("mujoco", "mjx"))
+    physics: str = dataclasses.field(default="fast", metadata=one_of("fast", "accurate"))
+    randomization: Randomization = Randomization()
+    checkpoint_every: int = dataclasses.field(default=5, metadata=positive())
+    final_eval_worlds: int = dataclasses.field(default=100, metadata=positive())
+    video_seconds: float = 4.0  # 0 disables the video
+
+    def __post_init__(self) -> None:
+        if self.warmup_seconds >= self.episode_seconds:
+            raise ConfigError(
+                f"config key 'warmup_seconds' = {self.warmup_seconds!r}: must be below "
+                f"'episode_seconds' = {self.episode_seconds!r}"
+            )
+        if self.video_seconds < 0:
+            raise ConfigError(f"config key 'video_seconds' = {self.video_seconds!r}: must be >= 0")
+
+
+def pg_config(cfg: WalkTrainConfig) -> PGConfig:
+    return PGConfig(
+        lower=tuple(map(float, LOWER)),
+        upper=tuple(map(float, UPPER)),
+        epsilon=tuple(float(e) * cfg.learner.epsilon_scale for e in EPSILON),
+        num_policies=cfg.learner.num_policies,
+        step_size=cfg.learner.step_size,
+        optimizer=cfg.learner.optimizer,
+    )
+
+
+LOG_COLUMNS = ("iteration", "cell", "label", "score", *(f"term_{t}" for t in TERMS),
+               "fall_rate", "drift_abs", "best_score", "env_steps", "wall_s", "steps_per_s")
+
+
+@dataclasses.dataclass
+class TrainResult:
+    state: PGState
+    cells: Cells
+    history: list[dict]
+    table: WalkTable
+    summary: dict
+
+
+def _objective(cfg: WalkTrainConfig, world: WalkWorld) -> WalkObjective:
+    return WalkObjective(world, cfg.cells, cfg.worlds_per_policy, cfg.episode_seconds,
+                         cfg.warmup_seconds, cfg.backend, cfg.randomization)
+
+
+def train(cfg: WalkTrainConfig, out_dir: str | Path, progress: bool = True,
+          stop_after: int | None = None) -> TrainResult:
+    """Run (or resume) the job of ``cfg`` into ``out_dir``; see the module docstring.
+
+    ``stop_after`` ends the run after that many iterations of this call (for tests and
+    time-boxed benchmarks); a later call resumes.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dump_config(cfg, out / "config.yaml")
+    chash = config_hash(config_to_dict(cfg))
+    world = WalkWorld.create(cfg.physics)
+    objective = _objective(cfg, world)
+    cells = objective.cells
+    pgc = pg_config(cfg)
+    propose = jax.jit(lambda s: pg_propose(s, pgc))
+    update = jax.jit(lambda s, p, sc: pg_update(s, pgc, p, sc))
+
+    init = np.broadcast_to(DEFAULT_VECTOR, (len(cells), DEFAULT_VECTOR.size))
+    state = pg_init(jax.random.key_data(jax.random.key(cfg.seed)), jnp.asarray(init), pgc)
+    history: list[dict] = []
+    env_steps, wall = 0, 0.0
+    with TrainingCheckpoints(out / "ckpt", keep=2) as ckpt:
+        if ckpt.latest_step() is not None:
+            state, meta = ckpt.restore(like=state)
+            if meta.get("config_hash") != chash:
+                raise ConfigError(
+                    f"{out / 'ckpt'} holds a run of another config (hash "
+                    f"{meta.get('config_hash')}, this one {chash}); use a new --out"
+                )
+            history, env_steps, wall = meta["history"], meta["env_steps"], meta["wall_s"]
+        start = int(state.iteration)
+        end = cfg.iterations if stop_after is None else min(cfg.iterations, start + stop_after)
+        logger = _TensorboardLog(out / "tb", purge_step=start)
+        bar = tqdm(range(start, end), initial=start, total=cfg.iterations, disable=not progress,
+                   desc="walk PG", unit="it")
+        for it in bar:
+            t0 = time.perf_counter()
+            proposal = propose(state)
+            ev = objective.evaluate(np.asarray(proposal.thetas), proposal.eval_key)
+            state, _ = update(state, proposal, jnp.asarray(ev.score, jnp.float32))
+            wall += time.perf_counter() - t0
+            env_steps += ev.physics_steps
+            rows = _log_rows(it, cells, ev, np.asarray(state.best_score), env_steps, wall)
+            history.extend(rows)
+            logger.write(it, rows)
+            bar.set_postfix(score=f"{ev.score[:, 0].max():.3f}",
+                            speed=f"{ev.terms['speed'][:, 0].max():.3f}",
+                            steps_s=f"{ev.physics_steps / ev.seconds:,.0f}")
+            if (it + 1) % cfg.checkpoint_every == 0 or it + 1 == end:
+                _write_log(out / "log.csv", history)
+                ckpt.save(it + 1, state, {"config_hash": chash, "history": history,
+                                          "env_steps": env_steps, "wall_s": wall})
+        logger.close()
+    if int(state.iteration) < cfg.iterations:
+        return TrainResult(state, cells, history, None, {})
+    table, summary = export(cfg, objective, state, chash, out, history, env_steps, wall)
+    return TrainResult(state, cells, history, table, summary)
+
+
+def _log_rows(it, cells: Cells, ev, best, env_steps, wall) -> list[dict]:
+    return [
+        {"iteration": it + 1, "cell": c, "label": cells.label(c),
+         "score": float(ev.score[c, 0]),
+         **{f"term_{t}": float(ev.terms[t][c, 0]) for t in TERMS},
+         "fall_rate": float(ev.fall_rate[c, 0]), "drift_abs": float(ev.drift_abs[c, 0]),
+         "best_score": float(best[c]), "env_steps": int(env_steps), "wall_s": float(wall),
+         "steps_per_s": float(ev.physics_steps / max(ev.seconds, 1e-9))}
+        for c in range(len(cells))
+    ]
+
+
+def _write_log(path: Path, history: list[dict]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=LOG_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(history)
+    atomic_write_text(path, buf.getvalue())
+
+
+class _TensorboardLog:
+    """Scalars per cell; ``purge_step`` drops events a killed run wrote past its checkpoint."""
+
+    def __init__(self, logdir: Path, purge_step: int):
+        from tensorboardX import SummaryWriter
+
+        self._writer = SummaryWriter(str(logdir), purge_step=purge_step or None)
+
+    def write(self, it: int, rows: list[dict]) -> None:
+        for row in rows:
+            for name in ("score", *(f"term_{t}" for t in TERMS), "fall_rate"):
+                self._writer.add_scalar(f"{row['label']}/{name}", row[name], it + 1)
+        self._writer.add_scalar("throughput/steps_per_s", rows[0]["steps_per_s"], it + 1)
+
+    def close(self) -> None:
+        self._writer.close()
+
+
+def export(cfg, objective: WalkObjective, state: PGState, chash: str, out: Path,
+           history: list[dict], env_steps: int, wall: float):
+    """Measure the final and the best-scored parameters of every cell in fresh worlds,
+    keep the better of the two, write the walk table, plots and summary."""
+    cells = objective.cells
+    candidates = np.stack([np.asarray(state.theta), np.asarray(state.best_theta)], axis=1)
+    key = jax.random.fold_in(jax.random.key(cfg.seed), 10**6)  # worlds never trained on
+    ev = objective.evaluate(candidates, key, num_worlds=cfg.final_eval_worlds)
+    pick = np.argmax(ev.score, axis=1)
+    rows = np.arange(len(cells))
+    params = candidates[rows, pick]
+    table = WalkTable(
+        param_names=PARAM_NAMES,
+        param_units=tuple(PARAM_UNITS[n] for n in PARAM_NAMES),
+        walk_type=np.array([cells.type_names[i] for i in cells.type_index]),
+        theta=cells.theta,
+        direction=np.where(cells.backward, "backward", "forward"),
+        params=params.astype(np.float64),
+        speed_mean=ev.terms["speed"][rows, pick],
+        speed_std=ev.speed_std[rows, pick],
+        drift=ev.drift_abs[rows, pick],
+        fall_rate=ev.fall_rate[rows, pick],
+        roll_pitch_rms=ev.roll_pitch_rms[rows, pick],
+        num_worlds=np.full(len(cells), cfg.final_eval_worlds, np.int64),
+        config_hash=chash,
+        created=utc_now(),
+        lower=LOWER.astype(np.float64),
+        upper=UPPER.astype(np.float64),
+    )
+    write_walk_table(out / "walk_table.json", table)
+    from aibojax.learn.walk_outputs import plot_learning_curve, write_video
+
+    plot_learning_curve(history, out / "learning_curve.png")
+    forward = int(np.argmin(np.abs(cells.theta) + cells.backward))
+    video = None
+    if cfg.video_seconds > 0:
+        video = write_video(objective.world, params[forward], cells, forward,
+                            cfg.video_seconds, out / "walk.mp4")
+    summary = {
+        "iterations": cfg.iterations,
+        "cells": len(cells),
+        "forward_cell": cells.label(forward),
+        "forward_speed_mean": float(table.speed_mean[forward]),
+        "forward_speed_std": float(table.speed_std[forward]),
+        "forward_fall_rate": float(table.fall_rate[forward]),
+        "eval_worlds": cfg.final_eval_worlds,
+        "env_steps": int(env_steps),
+        "train_wall_s": float(wall),
+        "steps_per_s": float(env_steps / max(wall, 1e-9)),
+        "video": video,
+        "device": str(jax.devices()[0]),
+    }
+    write_json_document(out / "summary.json", summary)
+    return table, summary

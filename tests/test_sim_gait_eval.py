@@ -1,0 +1,94 @@
+"""Gait evaluation: MJX against C MuJoCo, fast against accurate physics, and the
+direction of motion for forward and rotation commands."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from aibojax.motion.walk import DEFAULT_VECTOR, PARAM_NAMES, WalkCommand
+from aibojax.sim.gait_eval import evaluate_gaits
+from aibojax.sim.world import WalkWorld
+
+SECONDS = 3.0
+
+
+def _gait(**changes):
+    v = DEFAULT_VECTOR.copy()
+    for name, value in changes.items():
+        v[PARAM_NAMES.index(name)] = value
+    return v
+
+
+# A slow, a faster and a fast gait (about 0.12, 0.19 and 0.25 m/s).
+GAITS = np.stack([
+    _gait(),
+    _gait(period=0.36),
+    _gait(period=0.36, ground_fraction=0.5, b_front=0.008, b_rear=0.008),
+])
+
+
+@pytest.fixture(scope="module")
+def fast_world():
+    return WalkWorld.create("fast")
+
+
+def test_mjx_agrees_with_c_mujoco(fast_world):
+    """Same worlds, same commands: float32 MJX vs float64 C MuJoCo. Contact dynamics are
+    chaotic, so individual worlds differ; per-gait means over 4 worlds agree within
+    0.02 m/s and no world falls in either."""
+    params = jnp.asarray(np.repeat(GAITS, 4, axis=0))
+    key = jax.random.key(3)
+    mjx_r = evaluate_gaits(fast_world, params, key, SECONDS, backend="mjx")
+    c_r = evaluate_gaits(fast_world, params, key, SECONDS, backend="mujoco")
+    mjx_speed = np.asarray(mjx_r.speed).reshape(3, 4).mean(1)
+    c_speed = np.asarray(c_r.speed).reshape(3, 4).mean(1)
+    np.testing.assert_allclose(mjx_speed, c_speed, atol=0.02)
+    assert not np.any(np.asarray(mjx_r.fell)) and not np.any(np.asarray(c_r.fell))
+    assert np.all(np.asarray(mjx_r.speed) > 0.05)
+
+
+def test_fast_settings_agree_with_accurate(fast_world):
+    """Per-gait mean speed over 16 randomized worlds within 0.015 m/s (about 3 standard
+    errors) between the training settings and MuJoCo's defaults."""
+    params = jnp.asarray(np.repeat(GAITS, 16, axis=0))
+    key = jax.random.key(4)
+    accurate = evaluate_gaits(WalkWorld.create("accurate"), params, key, 4.0, backend="mujoco")
+    fast = evaluate_gaits(fast_world, params, key, 4.0, backend="mujoco")
+    a = np.asarray(accurate.speed).reshape(3, 16).mean(1)
+    f = np.asarray(fast.speed).reshape(3, 16).mean(1)
+    np.testing.assert_allclose(f, a, atol=0.015)
+    assert a[2] > a[1] > a[0] > 0.08  # the gaits are really different
+
+
+def test_forward_moves_forward_and_rotation_turns(fast_world):
+    params = jnp.asarray(np.repeat(GAITS[:1], 4, axis=0))
+    key = jax.random.key(5)
+    fwd = evaluate_gaits(fast_world, params, key, SECONDS, backend="mujoco")
+    assert np.all(np.asarray(fwd.speed) > 0.08)
+    assert np.all(np.abs(np.asarray(fwd.drift)) < 0.05)
+    for turn, sign in ((0.8, 1.0), (-0.8, -1.0)):
+        command = WalkCommand(turn=jnp.float32(turn))
+        r = evaluate_gaits(fast_world, params, key, SECONDS, command, backend="mujoco")
+        assert np.all(sign * np.asarray(r.turn_rate) > 0.2), np.asarray(r.turn_rate)
+    # The rotation also turns the MJX worlds the same way (same batch shape as the
+    # agreement test, so the compiled program is reused).
+    params = jnp.asarray(np.repeat(GAITS, 4, axis=0))
+    r = evaluate_gaits(fast_world, params, key, SECONDS, WalkCommand(turn=jnp.float32(0.8)))
+    assert np.all(np.asarray(r.turn_rate) > 0.2), np.asarray(r.turn_rate)
+
+
+def test_sideways_and_backward_commands(fast_world):
+    params = jnp.asarray(np.repeat(GAITS[:1], 2, axis=0))
+    key = jax.random.key(6)
+    for command in (WalkCommand(theta=jnp.float32(np.pi / 2)),
+                    WalkCommand(backward=jnp.float32(1.0))):
+        r = evaluate_gaits(fast_world, params, key, SECONDS, command, backend="mujoco")
+        assert np.all(np.asarray(r.speed) > 0.03), np.asarray(r.speed)
+
+
+def test_bad_inputs_are_rejected(fast_world):
+    with pytest.raises(ValueError, match="params_batch"):
+        evaluate_gaits(fast_world, jnp.zeros(12), jax.random.key(0))
+    with pytest.raises(ValueError, match="backend"):
+        evaluate_gaits(fast_world, jnp.zeros((1, 12)), jax.random.key(0), backend="gpu")
