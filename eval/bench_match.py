@@ -5,11 +5,13 @@
 
 Each batch is one jitted ``vmap`` of ``MatchSimulator.play`` (one ``lax.scan`` over the
 ticks). Compile time is measured apart (AOT ``lower().compile()``), then one timed run.
-The scan body is the same every tick, so a run of ``--ticks`` ticks is scaled to a full
-match of ``2 * half_duration / dt`` ticks (12000 at the defaults); with
-``--ticks 12000`` (the GPU default) the matches are played in full. Figures are also
-given as ratios against a batch of one match measured in the same run. Defaults:
-CPU sizes 1,16,64,256 with 600 ticks; GPU sizes 1,1024,4096,16384,65536 with 12000.
+The scan body is the same every tick (half time and kick-offs are ``where`` selects,
+not branches), so the time of a run of ``--ticks`` ticks is scaled to a full match of
+``2 * half_duration / dt`` ticks (12000 at the defaults); ``--ticks 12000`` plays the
+matches in full. Figures are also given as ratios against a batch of one match measured
+in the same run. Defaults: CPU sizes 1,16,64,256 with 600 ticks; GPU sizes
+1,1024,4096,16384,65536 with 1200 ticks (a tenth of a match, so that the whole sweep
+stays within minutes).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import time
 import jax
 import jax.numpy as jnp
 
-from aibojax.config import load_config
+from aibojax.config import ConfigError, load_config
 from aibojax.io.common import atomic_write_text
 from aibojax.sim.match import MatchSimulator
 from aibojax.sim.match_config import MatchConfig, MatchJobConfig
@@ -64,6 +66,19 @@ def bench_size(cfg: MatchConfig, batch: int, ticks: int) -> dict:
     return row
 
 
+def _sizes(text: str | None) -> list[int] | None:
+    """``--sizes`` "1,1024,4096" -> [1, 1024, 4096]; None when not given."""
+    if text is None:
+        return None
+    try:
+        sizes = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--sizes {text!r}: must be comma-separated integers") from None
+    if not sizes or min(sizes) < 1:
+        raise ValueError(f"--sizes {text!r}: batch sizes must be >= 1")
+    return sizes
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True, help="JSON output path")
@@ -72,14 +87,19 @@ def main(argv=None) -> int:
     ap.add_argument("--config", default=None, help="configs/match.yaml (default: built-in)")
     ap.add_argument("overrides", nargs="*", help="key=value overrides, e.g. match.dt=0.05")
     args = ap.parse_args(argv)
-    cfg = load_config(MatchJobConfig, args.config, args.overrides).match
+    try:
+        cfg = load_config(MatchJobConfig, args.config, args.overrides).match
+        sizes = _sizes(args.sizes)
+    except (ConfigError, FileNotFoundError, ValueError) as e:
+        ap.error(str(e))
+    if args.ticks is not None and (args.ticks <= 0 or args.ticks % 2):
+        ap.error(f"--ticks {args.ticks}: must be a positive even number (two halves)")
     backend = jax.default_backend()
     gpu = backend == "gpu"
-    sizes = ([int(s) for s in args.sizes.split(",")] if args.sizes else
-             ([1, 1024, 4096, 16384, 65536] if gpu else [1, 16, 64, 256]))
+    sizes = sizes or ([1, 1024, 4096, 16384, 65536] if gpu else [1, 16, 64, 256])
     if sizes[0] != 1:
         sizes = [1] + sizes  # the baseline: one match, same run
-    ticks = args.ticks or (2 * int(round(cfg.half_duration / cfg.dt)) if gpu else 600)
+    ticks = args.ticks or (1200 if gpu else 600)
     rows = [bench_size(cfg, b, ticks) for b in sizes]
     base = rows[0]["full_matches_per_min"]
     for r in rows:
