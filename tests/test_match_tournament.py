@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from aibojax.sim import tournament
+from aibojax.sim import match_render, tournament
 from aibojax.sim.match import MatchStats
 
 NAMES = ("fuzzy_tsd", "all_attack", "all_defence")
@@ -57,3 +57,13 @@ def test_summary_counts_from_a_side_with_scipy_intervals():
     wins = sum(r["wins"] for r in summary["strategies"].values())
     losses = sum(r["losses"] for r in summary["strategies"].values())
     assert wins == losses
+
+
+def test_bar_plot_takes_rates_of_zero_and_one(tmp_path):
+    """Wilson bounds at a rate of 1 end a rounding error below it; the plot must cope."""
+    sched = tournament.round_robin(NAMES, n=4)
+    a_wins = np.where(sched.a_is_team0[:, None], [[3, 0]], [[0, 3]]).astype(np.int32)
+    summary = tournament.summarize(sched, _stats(a_wins))
+    assert all(p["win_rate"] == 1.0 for p in summary["pairings"])
+    match_render.round_robin_bars(summary, tmp_path / "bars.png")
+    assert (tmp_path / "bars.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

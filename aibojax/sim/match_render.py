@@ -76,7 +76,7 @@ def round_robin_bars(summary: dict, path) -> None:
     means = np.array([strat[n]["mean_goal_diff"] for n in names])
     ci = np.array([strat[n]["mean_goal_diff_ci95"] for n in names])
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
-    a1.bar(names, means, yerr=[means - ci[:, 0], ci[:, 1] - means], capsize=5,
+    a1.bar(names, means, yerr=_error_bars(means, ci), capsize=5,
            color="#4c72b0")
     a1.axhline(0, color="k", lw=0.8)
     a1.set_ylabel("mean goal difference per match")
@@ -91,12 +91,19 @@ def round_robin_bars(summary: dict, path) -> None:
     a2.bar(x, d, bottom=w, color="#c0c0c0", label="draw")
     a2.bar(x, lo, bottom=w + d, color="#c44e52", label="loss")
     werr = np.array([p["win_rate_ci95"] for p in pairs])
-    a2.errorbar(x, w, yerr=[w - werr[:, 0], werr[:, 1] - w], fmt="none", ecolor="k", capsize=3)
+    a2.errorbar(x, w, yerr=_error_bars(w, werr), fmt="none", ecolor="k", capsize=3)
     a2.set_xticks(x, labels, fontsize=7)
     a2.set_ylabel("share of matches (first strategy's result)")
     a2.set_title("round robin (win rate with 95% Wilson CI)")
     a2.legend(fontsize=8)
     _save_figure(fig, path)
+
+
+def _error_bars(value: np.ndarray, ci: np.ndarray) -> np.ndarray:
+    """(2, K) lengths below and above ``value`` (K,) of intervals ``ci`` (K, 2). Clipped at
+    0: an interval clipped to [0, 1] (a Wilson bound at a rate of 0 or 1) may end a
+    rounding error inside its value, which matplotlib refuses."""
+    return np.maximum(np.stack([value - ci[:, 0], ci[:, 1] - value]), 0.0)
 
 
 def _frame(snap: dict, t: float, field: fieldlib.Field, radius: float) -> np.ndarray:

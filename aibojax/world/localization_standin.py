@@ -3,6 +3,12 @@ slowly varying error, behind the same four calls (``init``, ``motion_update``,
 ``sensor_update``, ``estimate``), so the real filter can replace it without touching the
 match loop. The error is AR(1) per tick: ``e' = rho e + sqrt(1 - rho^2) sigma n``, whose
 stationary standard deviation is ``sigma``.
+
+Why the match still uses it now that ``aibojax.localization.api`` exists: a real filter
+per robot costs several whole match ticks (on the dev CPU, 2026-12-14: ``mcl`` with 16
+particles plus its percept simulator ran 6.3k robot-updates/s, ``plpdl`` with 8 break
+points 1.3k, against about 50k robot-ticks/s for the whole match with this stand-in;
+``eval/RESULTS_team.md``), and it would add 20 to 70 s of compilation.
 """
 
 from __future__ import annotations
