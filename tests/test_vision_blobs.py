@@ -125,3 +125,11 @@ def test_small_blobs_are_dropped():
     orange = blobs.BLOB_CLASSES.index(ColorClass.ORANGE)
     assert np.asarray(b.valid[orange]).tolist()[:3] == [True, False, False]
     assert int(b.area[orange, 0]) == 36 and int(b.area[orange, 1]) == 1
+
+
+def test_top_k_small_matches_lax_top_k():
+    score = jnp.asarray(np.random.default_rng(5).integers(0, 6, 300), jnp.int32)
+    vals, idx = blobs.top_k_small(score, 8)
+    ref_vals, ref_idx = jax.lax.top_k(score, 8)
+    np.testing.assert_array_equal(vals, ref_vals)
+    np.testing.assert_array_equal(idx, ref_idx)  # ties by lower index, like lax.top_k

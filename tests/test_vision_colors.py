@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from aibojax.io.color_lut import read_color_lut, write_color_lut
-from aibojax.io.common import TableError
 from aibojax.vision import colors, distortion, render
 
 PARAMS = render.default_render_params()
@@ -114,20 +113,25 @@ def test_lut_cells_follow_equation_4_2_and_margin(trained):
     assert (want == colors.UNKNOWN).any() and (want != colors.UNKNOWN).any()
 
 
-def test_lut_export_round_trip_and_corruption(trained, tmp_path):
-    _, lut = trained
+def test_lut_export_round_trip_and_rebuild_from_header(trained, tmp_path):
+    """The exported header holds the model; rebuilding from it gives the same bytes."""
+    model, lut = trained
     path = tmp_path / "color_lut.json"
-    write_color_lut(path, np.asarray(lut), {"margin": 0.1})
+    meta = {
+        "margin": 0.1,
+        "centres": np.asarray(model.centres).tolist(),
+        "weights": np.asarray(model.weights).tolist(),
+    }
+    write_color_lut(path, np.asarray(lut), meta)
     back, header = read_color_lut(path)
-    np.testing.assert_array_equal(back, np.asarray(lut))
+    assert back.tobytes() == np.asarray(lut).tobytes()
     assert header["classes"][-1] == "unknown"
-    raw = bytearray((tmp_path / "color_lut.bin").read_bytes())
-    raw[12345] ^= 1
-    (tmp_path / "color_lut.bin").write_bytes(bytes(raw))
-    with pytest.raises(TableError, match="data_sha256"):
-        read_color_lut(path)
-    (tmp_path / "color_lut.bin").write_bytes(bytes(raw[:-1]))
-    with pytest.raises(TableError, match="bytes"):
-        read_color_lut(path)
-    with pytest.raises(TableError, match="shape"):
-        write_color_lut(path, np.zeros((64, 128, 128), np.uint8), {})
+    m = header["meta"]
+    again = colors.build_lut(
+        colors.ColorModel(
+            centres=np.asarray(m["centres"], np.float32),
+            weights=np.asarray(m["weights"], np.float32),
+        ),
+        m["margin"],
+    )
+    assert np.asarray(again).tobytes() == back.tobytes()

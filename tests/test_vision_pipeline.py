@@ -135,6 +135,30 @@ def test_corner_types_from_line_ends(calibrated):
         assert near == [kind], (b, near, want)
 
 
+def test_exported_tables_load_and_give_the_same_percepts(calibrated, evaluated, tmp_path):
+    from aibojax.io.color_lut import write_color_lut
+    from aibojax.io.distortion_tables import write_distortion_tables
+
+    t, model = calibrated.tables, calibrated.distortion_model
+    write_color_lut(tmp_path / "lut.json", np.asarray(t.lut), {})
+    write_distortion_tables(
+        tmp_path / "dist.json",
+        model.alpha,
+        model.beta,
+        np.asarray(t.distortion.radius),
+        np.asarray(t.distortion.actual),
+    )
+    loaded = pipeline.load_tables(tmp_path / "lut.json", tmp_path / "dist.json")
+    for a, b in zip(jax.tree.leaves(loaded), jax.tree.leaves(t), strict=True):
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+    scenes, frames, per = evaluated
+    again = pipeline._perceive_batch(
+        frames.image[:8], scenes.robot_from_camera[:8], loaded, pipeline.DEFAULT_PIPELINE
+    )
+    for a, b in zip(jax.tree.leaves(again), jax.tree.leaves(per), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b)[:8])
+
+
 def test_pipeline_traced_once():
     # Four batches of eight frames in ``evaluated`` and the corner batch: one trace.
     assert pipeline._perceive_batch._cache_size() == 1

@@ -102,6 +102,21 @@ class Blobs:
     valid: jnp.ndarray
 
 
+def top_k_small(score: jnp.ndarray, k: int) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """``lax.top_k`` of a 1-D non-negative ``score`` for small k, by k argmax passes.
+
+    Same order as ``lax.top_k`` (descending, ties by lower index); O(k n) instead of the
+    sort XLA's CPU top_k does, which costs milliseconds on an image.
+    """
+
+    def take(s, _):
+        i = jnp.argmax(s)
+        return s.at[i].set(-1), (s[i], i)
+
+    _, (vals, idx) = jax.lax.scan(take, score, None, length=k)
+    return vals, idx.astype(jnp.int32)
+
+
 def blob_statistics(
     classes: jnp.ndarray,
     labels: jnp.ndarray,
@@ -109,32 +124,41 @@ def blob_statistics(
     min_area: int = 4,
     min_density: float = 0.2,
     blob_classes=BLOB_CLASSES,
+    max_blobs: int = 1024,
 ) -> Blobs:
-    """Statistics of the ``capacity`` largest blobs of each class (see ``Blobs``)."""
+    """Statistics of the ``capacity`` largest blobs of each class (see ``Blobs``).
+
+    Components are first given slots in raster order of their first pixel; the
+    statistics are segment reductions over those ``max_blobs`` slots (components past
+    the first ``max_blobs`` of a frame, all noise in practice, are left out).
+    """
     h, w = classes.shape
     n = h * w
     lab = labels.reshape(-1)
-    v, u = jnp.divmod(jnp.arange(n, dtype=jnp.int32), w)
-    seg = dict(segment_ids=lab, num_segments=n + 1)
-    area = jax.ops.segment_sum(jnp.ones(n, jnp.int32), **seg)[:n]
-    u0 = jax.ops.segment_min(u, **seg)[:n]
-    u1 = jax.ops.segment_max(u, **seg)[:n]
-    v0 = jax.ops.segment_min(v, **seg)[:n]
-    v1 = jax.ops.segment_max(v, **seg)[:n]
-    su = jax.ops.segment_sum(u.astype(jnp.float32), **seg)[:n]
-    sv = jax.ops.segment_sum(v.astype(jnp.float32), **seg)[:n]
-    low_right = jax.ops.segment_max(v * w + u, **seg)[:n]
-    low_left = jax.ops.segment_max(v * w + (w - 1 - u), **seg)[:n]
-    root_class = classes.reshape(-1)
+    flat = jnp.arange(n, dtype=jnp.int32)
+    v, u = jnp.divmod(flat, w)
+    is_root = lab == flat
+    rank = jnp.cumsum(is_root, dtype=jnp.int32) - 1
+    slot = jnp.where(lab < n, rank[jnp.minimum(lab, n - 1)], max_blobs)
+    slot = jnp.minimum(slot, max_blobs)
+    seg = dict(segment_ids=slot, num_segments=max_blobs + 1)
+    sums = jax.ops.segment_sum(jnp.stack([jnp.ones_like(u), u, v], -1), **seg)[:max_blobs]
+    key = jnp.stack([-u, -v, u, v, v * w + u, v * w + (w - 1 - u)], -1)
+    maxes = jax.ops.segment_max(key, **seg)[:max_blobs]
+    area = sums[:, 0]
+    u0, v0, u1, v1, low_right, low_left = (maxes[:, i] for i in range(6))
+    u0, v0 = -u0, -v0
+    root = jnp.nonzero(is_root, size=max_blobs, fill_value=0)[0].astype(jnp.int32)
+    root_class = classes.reshape(-1)[root]
 
     def per_class(c):
         score = jnp.where((root_class == c) & (area > 0), area, 0)
-        top_area, idx = jax.lax.top_k(score, capacity)
+        top_area, idx = top_k_small(score, capacity)
         a = top_area.astype(jnp.float32)
         box = jnp.stack([u0[idx], v0[idx], u1[idx], v1[idx]], axis=-1)
         box_area = ((box[:, 2] - box[:, 0] + 1) * (box[:, 3] - box[:, 1] + 1)).astype(jnp.float32)
         density = jnp.where(top_area > 0, a / jnp.maximum(box_area, 1.0), 0.0)
-        centroid = jnp.stack([su[idx], sv[idx]], -1) / jnp.maximum(a, 1.0)[:, None] + 0.5
+        centroid = sums[idx, 1:].astype(jnp.float32) / jnp.maximum(a, 1.0)[:, None] + 0.5
         lr, ll = low_right[idx], low_left[idx]
         return Blobs(
             area=top_area,
@@ -143,7 +167,7 @@ def blob_statistics(
             density=density,
             bottom_left=jnp.stack([w - 1 - ll % w, ll // w], -1),
             bottom_right=jnp.stack([lr % w, lr // w], -1),
-            label=idx.astype(jnp.int32),
+            label=root[idx],
             valid=(top_area >= min_area) & (density >= min_density),
         )
 

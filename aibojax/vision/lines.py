@@ -6,7 +6,9 @@
    least 6 of the 8 directions (so the horizon, a white wall over green, is no line).
 3. Seeds: the first candidate of each run along 6 columns (20 pixels apart) and 5 rows
    (19 apart) of the half-size image.
-4. Growth, seed by seed (``lax.scan``; pixels taken by one line are not taken again):
+4. Growth, seed by seed (``lax.scan``; pixels taken by one line are not taken again),
+   over the list of candidate pixels (the first ``max_candidates`` in raster order; a
+   frame has a few hundred at most):
    the region starts as the candidates within ``seed_radius`` of the seed, then for
    ``grow_iters`` rounds takes the candidates of the seed's 8-connected candidate
    component that lie near the region's running least-squares line (perpendicular
@@ -32,7 +34,6 @@ from flax import struct
 
 from aibojax.field import ColorClass
 from aibojax.vision import camera
-from aibojax.vision.blobs import label_components
 
 WHITE, GREEN = int(ColorClass.WHITE), int(ColorClass.GREEN)
 SCAN_COLUMNS = tuple(2 + 20 * i for i in range(6))
@@ -46,6 +47,7 @@ class LineParams:
 
     reach: int = struct.field(pytree_node=False, default=6)
     num_seeds: int = struct.field(pytree_node=False, default=24)
+    max_candidates: int = struct.field(pytree_node=False, default=1024)
     grow_iters: int = struct.field(pytree_node=False, default=10)
     seed_radius: float = 3.0
     step: float = 10.0
@@ -118,11 +120,12 @@ def _seeds(cand: jnp.ndarray, num_seeds: int) -> jnp.ndarray:
 
 
 def _fit(mask, xy):
-    """Least-squares line of the pixels in mask: centre (2,), unit direction (2,), n."""
+    """Least-squares line of the points (N, 2) in mask (N,): centre (2,), unit direction
+    (2,), count."""
     m = mask.astype(jnp.float32)
     n = m.sum()
-    c = (xy * m[..., None]).sum((0, 1)) / jnp.maximum(n, 1.0)
-    d = (xy - c) * m[..., None]
+    c = (xy * m[:, None]).sum(0) / jnp.maximum(n, 1.0)
+    d = (xy - c) * m[:, None]
     sxx, syy, sxy = (d[..., 0] ** 2).sum(), (d[..., 1] ** 2).sum(), (d[..., 0] * d[..., 1]).sum()
     angle = 0.5 * jnp.arctan2(2 * sxy, sxx - syy)
     return c, jnp.stack([jnp.cos(angle), jnp.sin(angle)]), n
@@ -209,6 +212,34 @@ def _corners(ground, ok, params: LineParams):
     return valid, jnp.where(valid[:, None], p, 0.0), jnp.where(is_l, 0, 1).astype(jnp.int32)
 
 
+def _candidate_components(idx: jnp.ndarray, h: int, w: int, max_iters: int = 64):
+    """8-connected components of the candidate pixels listed in ``idx`` (C,) (flat
+    indices of the (h, w) image, h * w for an empty slot): (C,) int32 component ids,
+    the smallest list position in each component. Min-label propagation over each
+    point's 8 neighbours with pointer jumping, as ``blobs.label_components`` does on
+    images, but on the short list."""
+    c = idx.shape[0]
+    pos = jnp.arange(c, dtype=jnp.int32)
+    grid = jnp.full(h * w + 1, c, jnp.int32).at[idx].set(pos)[: h * w].reshape(h, w)
+    grid = jnp.pad(grid, 1, constant_values=c)
+    v, u = jnp.minimum(idx, h * w - 1) // w + 1, jnp.minimum(idx, h * w - 1) % w + 1
+    nbr = jnp.stack([grid[v + dv, u + du] for dv, du in DIRECTIONS], -1)  # (C, 8)
+    nbr = jnp.where((idx < h * w)[:, None], nbr, c)  # empty slots link to nothing
+
+    def step(state):
+        lab, _, it = state
+        ext = jnp.concatenate([lab, jnp.array([c], jnp.int32)])
+        new = jnp.minimum(lab, ext[nbr].min(-1))
+        new = new[new]
+        new = new[new]
+        return new, jnp.any(new != lab), it + 1
+
+    lab, _, _ = jax.lax.while_loop(
+        lambda s: s[1] & (s[2] < max_iters), step, (pos, jnp.array(True), jnp.int32(0))
+    )
+    return lab
+
+
 def detect_lines(
     classes: jnp.ndarray,
     pose: jnp.ndarray,
@@ -219,21 +250,25 @@ def detect_lines(
     small = reduce_half(classes)
     h, w = small.shape
     cand = line_candidates(small, params.reach)
-    comp, _, _ = label_components(jnp.zeros_like(small), cand, connectivity=8, max_iters=64)
-    comp = comp.reshape(-1)
+    # Growth works on the list of candidate pixels (raster order), not the whole image.
+    n = h * w
+    idx = jnp.nonzero(cand.reshape(-1), size=params.max_candidates, fill_value=n)[0]
+    present = idx < n
+    safe = jnp.minimum(idx, n - 1)
+    pts = jnp.stack([safe % w + 0.5, safe // w + 0.5], -1).astype(jnp.float32)
+    comp = jnp.where(present, _candidate_components(idx, h, w), -1)
     seeds = _seeds(cand, params.num_seeds)
-    v, u = jnp.meshgrid(jnp.arange(h), jnp.arange(w), indexing="ij")
-    xy = jnp.stack([u + 0.5, v + 0.5], -1).astype(jnp.float32)
+    at = jnp.minimum(jnp.searchsorted(idx, seeds), params.max_candidates - 1)
 
-    def per_seed(taken, seed):
-        ok = (seed >= 0) & ~taken.reshape(-1)[jnp.maximum(seed, 0)]
-        member = (comp.reshape(h, w) == comp[jnp.maximum(seed, 0)]) & ~taken & ok
-        seed_xy = xy.reshape(-1, 2)[jnp.maximum(seed, 0)]
-        region = _grow(member, seed_xy, xy, params)
-        ends, n = _segment(region, xy)
-        return taken | region, (ends, n.astype(jnp.int32))
+    def per_seed(taken, seed_at):
+        seed, k = seed_at
+        ok = (seed >= 0) & (idx[k] == seed) & ~taken[k]
+        member = (comp == comp[k]) & present & ~taken & ok
+        region = _grow(member, pts[k], pts, params)
+        ends, count = _segment(region, pts)
+        return taken | region, (ends, count.astype(jnp.int32))
 
-    _, (ends, count) = jax.lax.scan(per_seed, jnp.zeros((h, w), bool), seeds)
+    _, (ends, count) = jax.lax.scan(per_seed, jnp.zeros(idx.shape, bool), (seeds, at))
     ends, valid = _merge(ends, count >= params.min_pixels, params)
     image_ends = ends * 2.0  # half-size to full-size image coordinates
     ground, g_ok = camera.pixel_to_ground(pose, image_ends, intr)

@@ -110,11 +110,12 @@ def fit_ball_circle(labels: jnp.ndarray, label: jnp.ndarray, centroid: jnp.ndarr
         ).astype(jnp.int32)
         % NUM_BINS
     )
-    score = jnp.where(
-        border[None] & (bins[None] == jnp.arange(NUM_BINS)[:, None, None]), dist[None], -1.0
-    ).reshape(NUM_BINS, -1)
-    best = jnp.argmax(score, axis=-1)
-    has = jnp.take_along_axis(score, best[:, None], -1)[:, 0] >= 0
+    # Farthest border pixel per bin as one integer max: distance (1/64 px) then index.
+    npix = h * w
+    key = jnp.where(border, jnp.round(dist * 64).astype(jnp.int32) * npix + v * w + u, -1)
+    best_key = jnp.max(jnp.where(bins == jnp.arange(NUM_BINS)[:, None, None], key, -1), (1, 2))
+    has = best_key >= 0
+    best = jnp.maximum(best_key, 0) % npix
     pts = xy.reshape(-1, 2)[best]
     i = jnp.arange(NUM_BINS)
     j, k = (i + TRIPLE_STEP) % NUM_BINS, (i + 2 * TRIPLE_STEP) % NUM_BINS

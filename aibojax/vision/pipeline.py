@@ -213,3 +213,18 @@ def calibrate(cfg: VisionConfig, params: render.RenderParams, key) -> Calibratio
     cmodel = colors.learn_color_model(pix[pick], lab[pick])
     lut = jax.jit(colors.build_lut)(cmodel, cfg.margin)
     return Calibration(dmodel, cmodel, VisionTables(distortion=dtables, lut=lut))
+
+
+def load_tables(lut_path, distortion_path) -> VisionTables:
+    """The robot's tables from exported files (validated by the NumPy-only loaders)."""
+    from aibojax.io.color_lut import read_color_lut
+    from aibojax.io.distortion_tables import read_distortion_tables
+
+    lut, _ = read_color_lut(lut_path)
+    dt = read_distortion_tables(distortion_path)
+    return VisionTables(
+        distortion=distortion.DistortionTables(
+            radius=jnp.asarray(dt["radius"]), actual=jnp.asarray(dt["actual"])
+        ),
+        lut=jnp.asarray(lut),
+    )
