@@ -65,9 +65,8 @@ def cell_centres(cfg: MarkovConfig, features: FieldFeatures):
     return xs, ys, ts
 
 
-def init(key: jax.Array, params: LocalizationParams, cfg: MarkovConfig,
-         features: FieldFeatures, pose: jax.Array | None = None,
-         sigma: float = 0.1) -> MarkovState:
+def init(key: jax.Array, params: LocalizationParams, pose: jax.Array | None = None,
+         sigma: float = 0.1, *, cfg: MarkovConfig, features: FieldFeatures) -> MarkovState:
     """Uniform belief, or a Gaussian of std ``sigma`` (m; rad for heading) at ``pose``."""
     del key
     shape = grid_shape(cfg, features)

@@ -55,9 +55,8 @@ def _uniform_poses(key, n, features: FieldFeatures):
     return u * jnp.array([features.carpet[0], features.carpet[1], math.pi])
 
 
-def init(key: jax.Array, params: LocalizationParams, cfg: MCLConfig,
-         features: FieldFeatures, pose: jax.Array | None = None,
-         sigma: float = 0.1) -> MCLState:
+def init(key: jax.Array, params: LocalizationParams, pose: jax.Array | None = None,
+         sigma: float = 0.1, *, cfg: MCLConfig, features: FieldFeatures) -> MCLState:
     """Particles uniform over the carpet, or Gaussian (std ``sigma``) around ``pose``."""
     n = cfg.particles
     if pose is None:

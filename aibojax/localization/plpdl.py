@@ -84,9 +84,8 @@ class PLPDLState:
     conv_error: jax.Array
 
 
-def init(key: jax.Array, params: LocalizationParams, cfg: PLPDLConfig,
-         features: FieldFeatures, pose: jax.Array | None = None,
-         sigma: float = 0.1) -> PLPDLState:
+def init(key: jax.Array, params: LocalizationParams, pose: jax.Array | None = None,
+         sigma: float = 0.1, *, cfg: PLPDLConfig, features: FieldFeatures) -> PLPDLState:
     """Uniform over the carpet and all headings, or triangles at ``pose`` (3,)."""
     del key
     n = cfg.capacity

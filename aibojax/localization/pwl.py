@@ -52,17 +52,16 @@ def _segments(d: PWL):
     return d.xs[:-1], d.xs[1:], d.ys[:-1], d.ys[1:]
 
 
-def _pad_from_mask(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int) -> PWL:
-    """Compact the kept points (already sorted by x) to the front; pad with the last."""
-    order = jnp.argsort(~keep, stable=True)
-    count = jnp.sum(keep).astype(jnp.int32)
-    if xs.shape[0] < capacity:  # fewer candidates than capacity: pad with the last one
-        extra = capacity - xs.shape[0]
-        order = jnp.concatenate([order, jnp.full((extra,), order[-1])])
-    order = order[:capacity]
-    idx = jnp.minimum(jnp.arange(capacity), count - 1)
-    sel = order[idx]
-    return xs[sel], ys[sel], count
+def _pad_from_mask(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int):
+    """Compact the kept points (sorted by x) to the front of ``capacity`` slots and pad
+    with the last kept one. Returns (xs, ys, count); at most ``capacity`` are kept."""
+    slot = jnp.where(keep, jnp.cumsum(keep) - 1, capacity)
+    count = jnp.minimum(jnp.sum(keep), capacity).astype(jnp.int32)
+    out_x = jnp.zeros(capacity, xs.dtype).at[slot].set(xs, mode="drop")
+    out_y = jnp.zeros(capacity, ys.dtype).at[slot].set(ys, mode="drop")
+    fill = jnp.arange(capacity) >= count
+    return (jnp.where(fill, out_x[count - 1], out_x), jnp.where(fill, out_y[count - 1], out_y),
+            count)
 
 
 def from_points(xs, ys, capacity: int, circular: bool = False) -> PWL:
@@ -200,17 +199,23 @@ def main_cluster(d: PWL, frac: float = 0.1):
     return mass, mu, jnp.sqrt(var)
 
 
+PRUNE_ROUNDS = 4  # rounds of removal below the area threshold
+CAP_ROUNDS = 3  # rounds of removal of the smallest areas while over capacity
+
+
 def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
           threshold: float, circular: bool = False) -> PWL:
-    """Drop middle points of small triangles, then cap the count (seed 5.3).
+    """Drop middle points of small triangles and cap the count (seed 5.3).
 
     xs, ys, keep: (K,) candidate points sorted by x and a mask of the usable ones.
-    Removes interior points whose triangle with their two neighbours has an area below
-    ``threshold`` (many at a time: those that are local minima of (area, index), which
-    are never neighbours, so their areas add up), then the single smallest while more
-    than ``capacity`` points remain. The area is exactly the L1 change a removal
-    makes, so this is a greedy L1-optimal simplification. End points are never
-    removed. Returns a normalized PWL of the given capacity.
+    The area of the triangle a point makes with its two neighbours is exactly the L1
+    change its removal makes. A round removes, at once, the interior points that are
+    local minima of (area, index) (never neighbours, so their areas add up) and are
+    small enough: below ``threshold`` in the first ``PRUNE_ROUNDS`` rounds, then also
+    among the smallest that must go to reach ``capacity`` in ``CAP_ROUNDS`` more.
+    Points still over capacity after that go by smallest area in one step. End points
+    are never removed; the count never grows. Fixed trip counts keep this cheap under
+    vmap. Returns a normalized PWL of the given capacity.
     """
     k = xs.shape[0]
     idx = jnp.arange(k)
@@ -218,6 +223,7 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
     final = jnp.max(jnp.where(keep, idx, -1))
 
     def areas(mask):
+        """Log triangle area of each kept interior point (inf elsewhere), neighbours."""
         prev = jax.lax.cummax(jnp.where(mask, idx, -1))
         prev = jnp.concatenate([jnp.array([-1]), prev[:-1]])
         nxt = jax.lax.cummin(jnp.where(mask, idx, k), reverse=True)
@@ -225,23 +231,42 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
         pi, ni = jnp.clip(prev, 0, k - 1), jnp.clip(nxt, 0, k - 1)
         a = 0.5 * jnp.abs((xs - xs[pi]) * (ys[ni] - ys[pi]) - (xs[ni] - xs[pi]) * (ys - ys[pi]))
         interior = mask & (idx != first) & (idx != final)
-        return jnp.where(interior, a, jnp.inf), pi, ni
+        return jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf), pi, ni
 
-    def cond(carry):
+    def excess_cut(la, count):
+        """About the (count - capacity)-th smallest log area (-inf if none must go), by
+        bisection: sorting is slow on CPU, and a cap needs no exact rank."""
+        n_out = count - capacity
+        finite = jnp.isfinite(la)
+        lo = jnp.min(jnp.where(finite, la, jnp.inf)) - 1e-3
+        hi = jnp.max(jnp.where(finite, la, -jnp.inf)) + 1e-3
+
+        def halve(_, bounds):
+            lo, hi = bounds
+            mid = (lo + hi) / 2
+            enough = jnp.sum(finite & (la <= mid)) >= n_out
+            return jnp.where(enough, lo, mid), jnp.where(enough, mid, hi)
+
+        _, hi = jax.lax.fori_loop(0, 20, halve, (lo, hi))
+        return jnp.where(n_out > 0, hi, -jnp.inf)
+
+    # a threshold <= 0 removes nothing below it (log 0 = -inf)
+    log_threshold = jnp.where(threshold > 0, jnp.log(jnp.maximum(threshold, 1e-30)), -jnp.inf)
+
+    def one_round(i, carry):
         mask, count = carry
-        return (count > 2) & ((jnp.min(areas(mask)[0]) < threshold) | (count > capacity))
+        la, pi, ni = areas(mask)
+        below_prev = (la < la[pi]) | ((la == la[pi]) & (idx < pi)) | (pi == idx)
+        below_next = (la < la[ni]) | ((la == la[ni]) & (idx < ni)) | (ni == idx)
+        cut = jnp.where(i >= PRUNE_ROUNDS, excess_cut(la, count), -jnp.inf)
+        small = (la < log_threshold) | (la <= cut)
+        drop = below_prev & below_next & jnp.isfinite(la) & small
+        return mask & ~drop, count - jnp.sum(drop)
 
-    def body(carry):
-        mask, count = carry
-        a, pi, ni = areas(mask)
-        smaller_than_prev = (a < a[pi]) | ((a == a[pi]) & (idx < pi)) | (pi == idx)
-        smaller_than_next = (a < a[ni]) | ((a == a[ni]) & (idx < ni)) | (ni == idx)
-        batch = smaller_than_prev & smaller_than_next & (a < threshold)
-        single = idx == jnp.argmin(a)
-        drop = jnp.where(jnp.min(a) < threshold, batch | single, single)
-        return mask & ~drop, count - jnp.sum(drop & mask)
-
-    mask, _ = jax.lax.while_loop(cond, body, (keep, jnp.sum(keep)))
+    mask, count = jax.lax.fori_loop(0, PRUNE_ROUNDS + CAP_ROUNDS, one_round,
+                                    (keep, jnp.sum(keep)))
+    la, _, _ = areas(mask)
+    mask = mask & ~(jnp.isfinite(la) & (la <= excess_cut(la, count)))
     px, py, count = _pad_from_mask(xs, ys, mask, capacity)
     return normalize(PWL(px, py, count, circular))
 
