@@ -14,7 +14,7 @@ from aibojax.sim.walk_env import OBS_SIZE, WalkEnv, WalkEnvConfig
 from aibojax.sim.wrappers import wrap_for_training
 
 BATCH = 512
-EPISODE = 40
+EPISODE = 64
 
 
 @pytest.fixture(scope="module")
@@ -45,9 +45,9 @@ def test_512_worlds_step_to_completion_finite(rollout):
 
 def test_walks_forward_with_logged_reward_terms(rollout):
     _, states = rollout
-    before_reset = states[EPISODE - 1]  # 39 frames, the last before the episode ends
+    before_reset = states[EPISODE - 1]  # 63 frames (0.5 s), the last before the reset
     x = np.asarray(before_reset.pipeline_state.qpos[1:, 0])
-    assert np.median(x) > 0.01  # walked forward (0.3 s at about 0.12 m/s, from rest)
+    assert np.median(x) > 0.02  # walked forward (C MuJoCo: 0.045 m after 60 frames)
     terms = [k for k in before_reset.metrics if k.startswith("reward/")]
     assert {"reward/forward", "reward/drift", "reward/yaw_rate", "reward/orientation",
             "reward/fall"} <= set(terms)

@@ -1,0 +1,129 @@
+"""Benchmark: physics throughput of the ERS-7 walk world, MJX and C MuJoCo, in one run.
+
+    python eval/bench_physics.py --out out/bench/physics.json [--sizes 64,2048]
+                                 [--settings fast,accurate] [--frames 20]
+
+For each physics setting and batch size B:
+  * ``mjx.step``: ``jit(vmap(mjx.step))`` under a ``fori_loop`` of frames x substeps
+    steps, from the standing state;
+  * ``env.step``: the brax-wrapped walk env (gait mode: elliptical walk, IK, rate limit,
+    physics, reward terms, auto-reset) under a ``fori_loop`` of frames control frames.
+Both are reported in physics steps/s (one env step is ``substeps`` physics steps), compile
+time apart, and the env as a ratio of raw ``mjx.step`` at the same B (the issue's target
+is within 10%). Then C MuJoCo on the same model: one thread of ``mj_step`` and
+``mujoco.rollout`` on all CPU threads. Defaults: sizes 64,2048 on CPU and
+1024,4096,16384,32768 on a GPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+from mujoco import rollout as mj_rollout
+
+from aibojax.benchmark import compile_and_time, print_table, write_report
+from aibojax.motion.walk import DEFAULT_VECTOR
+from aibojax.sim.walk_env import WalkEnv, WalkEnvConfig
+from aibojax.sim.world import WalkWorld
+from aibojax.sim.wrappers import wrap_for_training
+
+
+def mjx_raw(world: WalkWorld, batch: int, steps: int) -> dict:
+    data = mjx.make_data(world.mjx_model).replace(
+        qpos=jnp.asarray(world.stand_qpos), ctrl=jnp.asarray(world.stand_ctrl))
+    batched = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), data)
+    step = jax.vmap(lambda d: mjx.step(world.mjx_model, d))
+
+    def run(d):
+        d = jax.lax.fori_loop(0, steps, lambda _, x: step(x), d)
+        return d.qpos
+
+    compile_s, run_s, qpos = compile_and_time(run, batched)
+    return {"compile_s": compile_s, "run_s": run_s, "steps_per_s": batch * steps / run_s,
+            "finite": bool(np.isfinite(np.asarray(qpos)).all())}
+
+
+def env_steps(physics: str, world: WalkWorld, batch: int, frames: int) -> dict:
+    env = wrap_for_training(WalkEnv(WalkEnvConfig(mode="gait", physics=physics), world),
+                            episode_length=1000)
+    state = jax.jit(env.reset)(jax.random.split(jax.random.key(0), batch))
+    actions = jnp.broadcast_to(jnp.asarray(DEFAULT_VECTOR), (batch, DEFAULT_VECTOR.size))
+
+    def run(s):
+        s = jax.lax.fori_loop(0, frames, lambda _, x: env.step(x, actions), s)
+        return s.pipeline_state.qpos, s.metrics["speed"]
+
+    compile_s, run_s, (qpos, speed) = compile_and_time(run, state)
+    steps = frames * world.substeps
+    return {"compile_s": compile_s, "run_s": run_s, "steps_per_s": batch * steps / run_s,
+            "finite": bool(np.isfinite(np.asarray(qpos)).all()),
+            "mean_speed": float(np.mean(np.asarray(speed)))}
+
+
+def c_mujoco(world: WalkWorld, steps: int, batch: int) -> list[dict]:
+    model = world.mj_model
+    data = mujoco.MjData(model)
+    data.qpos[:], data.ctrl[:] = world.stand_qpos, world.stand_ctrl
+    mujoco.mj_forward(model, data)
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, data, nstep=steps)
+    single = steps / (time.perf_counter() - t0)
+
+    nthread = os.cpu_count() or 1
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_forward(model, data)
+    mujoco.mj_getState(model, data, state0, spec)
+    state0 = np.tile(state0, (batch, 1))
+    ctrl = np.broadcast_to(world.stand_ctrl, (batch, steps, model.nu)).copy()
+    datas = [mujoco.MjData(model) for _ in range(nthread)]
+    mj_rollout.rollout(model, datas, state0, ctrl[:, :2])  # thread pool warm-up
+    t0 = time.perf_counter()
+    mj_rollout.rollout(model, datas, state0, ctrl)
+    multi = batch * steps / (time.perf_counter() - t0)
+    return [
+        {"engine": "C mj_step", "threads": 1, "batch": 1, "steps_per_s": single},
+        {"engine": "C rollout", "threads": nthread, "batch": batch, "steps_per_s": multi},
+    ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="out/bench/physics.json")
+    parser.add_argument("--sizes", default=None, help="comma-separated batch sizes")
+    parser.add_argument("--settings", default="fast", help="comma-separated: fast,accurate")
+    parser.add_argument("--frames", type=int, default=20, help="8 ms control frames per run")
+    args = parser.parse_args()
+    gpu = jax.default_backend() != "cpu"
+    sizes = [int(s) for s in (args.sizes or ("1024,4096,16384,32768" if gpu else "64,2048"))
+             .split(",")]
+    rows = []
+    for physics in args.settings.split(","):
+        world = WalkWorld.create(physics)
+        steps = args.frames * world.substeps
+        for batch in sizes:
+            raw = mjx_raw(world, batch, steps)
+            env = env_steps(physics, world, batch, args.frames)
+            rows.append({"settings": physics, "batch": batch, "engine": "mjx.step", **raw})
+            rows.append({"settings": physics, "batch": batch, "engine": "env.step", **env,
+                         "env_vs_raw": env["steps_per_s"] / raw["steps_per_s"]})
+            print_table(rows[-2:], ["settings", "engine", "batch", "compile_s", "run_s",
+                                    "steps_per_s", "env_vs_raw", "finite"])
+        for r in c_mujoco(world, 20 * steps, 64):
+            rows.append({"settings": physics, **r})
+    print()
+    print_table(rows, ["settings", "engine", "batch", "threads", "compile_s", "run_s",
+                       "steps_per_s", "env_vs_raw", "finite"])
+    write_report(args.out, "physics", rows, frames=args.frames)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
