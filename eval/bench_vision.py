@@ -46,6 +46,12 @@ def _parse_args(argv):
         "distortion_tables.json (from eval_vision.py); default: calibrate",
     )
     ap.add_argument("--no-opencv", action="store_true", help="skip the OpenCV baseline")
+    ap.add_argument(
+        "--cv-max",
+        type=int,
+        default=256,
+        help="OpenCV runs frame by frame: time it on at most this many frames of a batch",
+    )
     args = ap.parse_args(argv)
     try:
         args.sizes = [int(s) for s in args.sizes.split(",") if s]
@@ -53,8 +59,8 @@ def _parse_args(argv):
         ap.error(f"--sizes: expected comma-separated integers, got {args.sizes!r}")
     if not args.sizes or min(args.sizes) < 1:
         ap.error(f"--sizes: batch sizes must be >= 1, got {args.sizes}")
-    if args.cores < 0 or args.unique < 1 or args.min_time <= 0:
-        ap.error("--cores must be >= 0, --unique >= 1, --min-time > 0")
+    if args.cores < 0 or args.unique < 1 or args.min_time <= 0 or args.cv_max < 1:
+        ap.error("--cores must be >= 0, --unique >= 1, --cv-max >= 1, --min-time > 0")
     return args
 
 
@@ -370,29 +376,47 @@ def main(argv=None) -> dict:
         f"device {result['device']}, {len(cores)} core(s), jax {jax.__version__}, "
         f"setup (calibration + rendering) {setup_s:.1f} s"
     )
+    cv_rows = {}
     for size in args.sizes:
         reps = -(-size // args.unique)
         bi = jax.numpy.tile(images, (reps, 1, 1, 1))[:size]
         bp = jax.numpy.tile(poses, (reps, 1, 1))[:size]
-        for name, compiled, call_args, compile_s in jax_stages(bi, bp, tables):
-            secs = _time_calls(
-                lambda c=compiled, a=call_args: jax.block_until_ready(c(*a)), args.min_time
-            )
-            result["jax_rows"].append(_row(name, size, secs, compile_s))
-        if cv2 is not None:
-            ni, npo = np.asarray(bi), np.asarray(bp)
+        try:
+            stages = jax_stages(bi, bp, tables)
+            for name, compiled, call_args, compile_s in stages:
+                secs = _time_calls(
+                    lambda c=compiled, a=call_args: jax.block_until_ready(c(*a)), args.min_time
+                )
+                result["jax_rows"].append(_row(name, size, secs, compile_s))
+        except Exception as e:  # e.g. out of device memory at a large batch: keep the rest
+            print(f"batch {size}: JAX run failed: {type(e).__name__}: {str(e)[:300]}")
+            result.setdefault("errors", {})[str(size)] = f"{type(e).__name__}: {str(e)[:1000]}"
+            stages = None
+        n_cv = min(size, args.cv_max)
+        if cv2 is not None and n_cv not in cv_rows:
+            ni, npo = np.asarray(bi[:n_cv]), np.asarray(bp[:n_cv])
             ref = OpenCVPipeline(tables, cv2)
-            for name, fn in ref.stages(ni, npo):
-                result["opencv_rows"].append(_row(name, size, _time_calls(fn, args.min_time)))
+            cv_rows[n_cv] = [
+                _row(name, n_cv, _time_calls(fn, args.min_time)) for name, fn in ref.stages(ni, npo)
+            ]
+            if stages is not None:  # same tables, same lookups: the classes must agree
+                jax_classes = np.asarray(stages[1][1](*stages[1][2]))[:n_cv]
+                same = bool(np.array_equal(ref.classify(ref.correct(ni)), jax_classes))
+                result["opencv_classes_equal_jax"] = same and result.get(
+                    "opencv_classes_equal_jax", True
+                )
+        if cv2 is not None:
+            result["opencv_rows"] += [dict(r, for_batch=size) for r in cv_rows[n_cv]]
+        if args.out:  # after every size, so a later failure keeps what was measured
+            atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
     _print_table(result)
     if args.out:
-        atomic_write_text(args.out, json.dumps(result, indent=1) + "\n")
         print(f"wrote {args.out}")
     return result
 
 
 def _print_table(result: dict) -> None:
-    cv = {(r["stage"], r["batch"]): r for r in result["opencv_rows"]}
+    cv = {(r["stage"], r["for_batch"]): r for r in result["opencv_rows"]}
     print(
         f"\n{'stage':<10} {'batch':>6} {'compile s':>9} {'ms/frame':>10} {'frames/s':>11}"
         f" {'cv ms/frame':>11} {'cv frames/s':>11} {'jax/cv':>7}"

@@ -23,7 +23,7 @@ def written(tmp_path):
     return lut, path, tmp_path / "lut.bin"
 
 
-def _resign(path, **changes):
+def resign(path, **changes):
     """Rewrite the header with changed fields and a valid checksum."""
     doc = json.loads(path.read_text())
     doc.update(changes)
@@ -87,7 +87,7 @@ def test_corrupted_or_truncated_header_is_rejected(written):
 )
 def test_mismatched_header_fields_are_named(written, changes, field):
     _, path, _ = written
-    _resign(path, **changes)
+    resign(path, **changes)
     with pytest.raises(TableError, match=f"field '{field}'"):
         read_color_lut(path)
 
@@ -99,7 +99,7 @@ def test_class_ids_out_of_range_are_rejected(written):
     data.write_bytes(bad.tobytes())
     from aibojax.io.common import sha256_hex
 
-    _resign(path, data_sha256=sha256_hex(bad.tobytes()))
+    resign(path, data_sha256=sha256_hex(bad.tobytes()))
     with pytest.raises(TableError, match="class id 9"):
         read_color_lut(path)
 

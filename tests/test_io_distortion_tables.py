@@ -5,8 +5,9 @@ import json
 
 import numpy as np
 import pytest
+from test_io_color_lut import resign as _resign  # pytest puts tests/ on sys.path
 
-from aibojax.io.common import TableError, write_json_document
+from aibojax.io.common import TableError
 from aibojax.io.distortion_tables import read_distortion_tables, write_distortion_tables
 
 ALPHA = np.float32([-1.2e-5, -6.0e-6, -8.0e-6])
@@ -26,13 +27,6 @@ def written(tmp_path):
     path = tmp_path / "distortion.json"
     write_distortion_tables(path, ALPHA, BETA, radius, actual)
     return radius, actual, path
-
-
-def _resign(path, **changes):
-    doc = json.loads(path.read_text())
-    doc.update(changes)
-    del doc["checksum"]
-    write_json_document(path, doc)
 
 
 def test_round_trip_is_bit_exact(written):

@@ -12,7 +12,7 @@ from aibojax.vision import lines
 
 def test_candidate_components_equal_scipy_8_connected():
     rng = np.random.default_rng(0)
-    h, w, cap = 40, 52, 512
+    h, w, cap = 40, 52, 1024
     comps = jax.jit(lines._candidate_components, static_argnums=(1, 2))
     for p in (0.15, 0.3):
         cand = rng.random((h, w)) < p

@@ -83,9 +83,18 @@ def reduce_half(classes: jnp.ndarray) -> jnp.ndarray:
     """(H, W) class image -> (H/2, W/2) int32 of the dominant class of each 2x2 square."""
     h, w = classes.shape
     blocks = classes.reshape(h // 2, 2, w // 2, 2).transpose(0, 2, 1, 3).reshape(h // 2, w // 2, 4)
-    counts = jax.nn.one_hot(blocks, 9, dtype=jnp.int32).sum(axis=2)
-    priority = jnp.ones(9, jnp.int32).at[WHITE].set(3).at[GREEN].set(2).at[8].set(0)
-    return jnp.argmax(counts * 4 + priority, axis=-1).astype(jnp.int32)
+    priority = [1] * 9
+    priority[WHITE], priority[GREEN], priority[8] = 3, 2, 0
+    # Running best over the classes keeps one (h/2, w/2) score, not a one-hot per pixel.
+    best_score, best = (
+        jnp.full(blocks.shape[:2], -1, jnp.int32),
+        jnp.zeros(blocks.shape[:2], jnp.int32),
+    )
+    for c in range(9):
+        score = (blocks == c).sum(-1, dtype=jnp.int32) * 4 + priority[c]
+        better = score > best_score  # strict: ties go to the lower class id, like argmax
+        best_score, best = jnp.where(better, score, best_score), jnp.where(better, c, best)
+    return best
 
 
 def line_candidates(small: jnp.ndarray, reach: int = 6) -> jnp.ndarray:

@@ -113,7 +113,8 @@ def fit_ball_circle(labels: jnp.ndarray, label: jnp.ndarray, centroid: jnp.ndarr
     # Farthest border pixel per bin as one integer max: distance (1/64 px) then index.
     npix = h * w
     key = jnp.where(border, jnp.round(dist * 64).astype(jnp.int32) * npix + v * w + u, -1)
-    best_key = jnp.max(jnp.where(bins == jnp.arange(NUM_BINS)[:, None, None], key, -1), (1, 2))
+    # One bin at a time: (H, W) live per frame, not (16, H, W), for large batches.
+    best_key = jax.lax.map(lambda b: jnp.max(jnp.where(bins == b, key, -1)), jnp.arange(NUM_BINS))
     has = best_key >= 0
     best = jnp.maximum(best_key, 0) % npix
     pts = xy.reshape(-1, 2)[best]
