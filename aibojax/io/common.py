@@ -69,8 +69,13 @@ def read_json_document(path: str | os.PathLike, fmt: str, schema_version: int) -
     Raises ``TableError`` naming the file and the field that is wrong.
     """
     path = Path(path)
+
+    def no_constants(name: str):
+        # Tables are written with allow_nan=False: NaN or Infinity means a tampered file.
+        raise TableError(f"{path}: holds the non-finite number {name}, which tables never contain")
+
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(path.read_text(encoding="utf-8"), parse_constant=no_constants)
     except FileNotFoundError:
         raise
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
