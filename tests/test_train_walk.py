@@ -4,6 +4,7 @@ One tiny uninterrupted run (module fixture) serves as both the improvement check
 reference that a SIGKILLed-then-resumed run must reproduce exactly.
 """
 
+import json
 import math
 import os
 import signal
@@ -132,3 +133,28 @@ def test_sigkill_then_resume_gives_the_same_parameters(reference_run, tmp_path):
     np.testing.assert_array_equal(resumed.speed_mean, ref_table.speed_mean)
     log = (out / "log.csv").read_text().splitlines()
     assert len(log) == 1 + 8  # header + one row per iteration: no duplicates after resume
+
+
+def _eval_walk_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("eval_walk", REPO / "eval" / "eval_walk.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_eval_walk_measures_the_table_and_rejects_a_corrupted_one(reference_run, tmp_path):
+    result, out = reference_run
+    eval_walk = _eval_walk_module()
+    table_path = out / "walk_table.json"
+    assert eval_walk.main(["--table", str(table_path), "--out", str(tmp_path), "--worlds", "8",
+                           "--seconds", "2"]) == 0
+    rows = json.loads((tmp_path / "eval.json").read_text())["rows"]
+    assert len(rows) == len(result.table)
+    # Other worlds, same gait: within 0.05 m/s of the table's own measurement.
+    assert abs(rows[0]["speed_mean"] - rows[0]["table_speed"]) < 0.05
+    assert (tmp_path / "speed_polar.png").stat().st_size > 5_000
+    bad = tmp_path / "bad.json"
+    bad.write_text(table_path.read_text().replace('"speed_mean": 0.', '"speed_mean": 1.', 1))
+    assert eval_walk.main(["--table", str(bad), "--out", str(tmp_path)]) == 2

@@ -137,12 +137,19 @@ class WalkObjective:
     randomized worlds shared by the cell's policies, all C x P x num_worlds gaits in one
     batched evaluation (``backend`` "mujoco": C MuJoCo on CPU threads; "mjx": MJX)."""
 
-    def __init__(self, world: WalkWorld, grid: CellGrid, num_worlds: int, seconds: float,
-                 warmup: float, backend: str, randomization: Randomization):
-        self.world, self.grid, self.cells = world, grid, make_cells(grid)
+    def __init__(self, world: WalkWorld, cells: Cells, weights: np.ndarray, num_worlds: int,
+                 seconds: float, warmup: float, backend: str, randomization: Randomization):
+        """``weights`` (C, 3): each cell's penalty weights (drift, roll_pitch, fall)."""
+        self.world, self.cells, self._weights = world, cells, np.asarray(weights, np.float64)
         self.num_worlds, self.seconds, self.warmup = num_worlds, seconds, warmup
         self.backend, self.randomization = backend, randomization
-        self._weights = _weights(grid, self.cells)
+
+    @classmethod
+    def for_grid(cls, world: WalkWorld, grid: CellGrid, num_worlds: int, seconds: float,
+                 warmup: float, backend: str, randomization: Randomization) -> WalkObjective:
+        cells = make_cells(grid)
+        return cls(world, cells, _weights(grid, cells), num_worlds, seconds, warmup, backend,
+                   randomization)
 
     def evaluate(self, thetas: np.ndarray, key: jax.Array, num_worlds: int | None = None
                  ) -> Evaluation:

@@ -106,8 +106,8 @@ class TrainResult:
 
 
 def _objective(cfg: WalkTrainConfig, world: WalkWorld) -> WalkObjective:
-    return WalkObjective(world, cfg.cells, cfg.worlds_per_policy, cfg.episode_seconds,
-                         cfg.warmup_seconds, cfg.backend, cfg.randomization)
+    return WalkObjective.for_grid(world, cfg.cells, cfg.worlds_per_policy, cfg.episode_seconds,
+                                  cfg.warmup_seconds, cfg.backend, cfg.randomization)
 
 
 def train(cfg: WalkTrainConfig, out_dir: str | Path, progress: bool = True,
