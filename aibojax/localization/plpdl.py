@@ -251,7 +251,9 @@ def sensor_update(state: PLPDLState, percepts: Percepts, key: jax.Array,
         y=pwl.mixture(state.y, sy, belief * has_y, cfg.prune_area),
         theta=pwl.mixture(state.theta, st, belief * has_t, cfg.prune_area),
         mismatch=jnp.where(kidnapped, 0.0, mismatch))
-    return new.replace(request_sensing=_too_spread(new))
+    new = new.replace(request_sensing=_too_spread(new))
+    # nothing seen: the state stays exactly as it was (not merely the same functions)
+    return jax.tree.map(lambda a, b: jnp.where(seen > 0, a, b), new, state)
 
 
 def memory_bytes(cfg: PLPDLConfig) -> int:
