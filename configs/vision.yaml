@@ -1,4 +1,5 @@
-# Vision calibration and evaluation (eval/eval_vision.py); defaults run on CPU in minutes.
+# Vision jobs: train/vision.py (calibrate, export tables), eval/eval_vision.py (score them).
+# Defaults run on CPU in minutes; both take key=value overrides of these keys.
 seed: 0
 pages: 12             # uniformly coloured calibration pages
 train_frames: 64      # rendered frames for colour learning

@@ -1,19 +1,23 @@
-"""Calibrate the vision pipeline on rendered frames, score it against truth, export tables.
+"""Score exported vision tables on held-out rendered frames against the renderer's truth.
 
-    python eval/eval_vision.py --config configs/vision.yaml --out out/vision [key=value ...]
+    python eval/eval_vision.py --tables out/vision --config configs/vision.yaml \
+        --out out/vision_eval [key=value ...]
 
-Writes to --out: color_lut.json + color_lut.bin, distortion_tables.json (the robot's
-tables), metrics.json, config.yaml (resolved), classified.png (raw | classified |
-truth for a few frames) and debug_*.png (raw, corrected, classified, blobs, lines and
-objects overlaid, like the seed's AIBO Controller dialogs).
+Loads color_lut.json and distortion_tables.json from --tables (written by
+``train/vision.py``; without --tables it trains them into --out first), renders
+``eval_frames`` frames from the seed's held-out key and runs the whole pipeline on them.
+The config must describe the camera the tables were fitted to (alpha, beta, noise).
+Writes to --out: metrics.json (distortion fit against the true alpha and beta, LUT pixel
+accuracy, ball and line metrics), config.yaml (resolved), classified.png (raw |
+classified | truth for four frames) and debug_*.png (raw, corrected, classified, blobs,
+lines and objects overlaid, like the seed's AIBO Controller dialogs).
 """
 
 from __future__ import annotations
 
-import argparse
+import importlib.util
 import json
 import sys
-import time
 from pathlib import Path
 
 import cv2
@@ -22,11 +26,23 @@ import jax.numpy as jnp
 import numpy as np
 from tqdm import tqdm
 
-from aibojax.config import dump_config, load_config
-from aibojax.io.color_lut import write_color_lut
+from aibojax.config import dump_config
+from aibojax.io.color_lut import read_color_lut
 from aibojax.io.common import atomic_write_bytes, atomic_write_text
-from aibojax.io.distortion_tables import write_distortion_tables
+from aibojax.io.distortion_tables import read_distortion_tables
 from aibojax.vision import colors, distortion, metrics, pipeline
+
+
+def _import_train():
+    """``train/vision.py`` as a module: the job scripts are files, not a package."""
+    path = Path(__file__).resolve().parents[1] / "train" / "vision.py"
+    spec = importlib.util.spec_from_file_location("train_vision", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+train_vision = _import_train()
 
 CLASS_RGB = np.array(
     [
@@ -55,7 +71,8 @@ def _png(path: Path, rgb: np.ndarray) -> None:
 
 
 def _overlay(image_rgb, per, i) -> np.ndarray:
-    """Lines (magenta), corners (L cyan, T yellow), ball circle and obstacle edges."""
+    """Frame ``i``'s detected lines (magenta) and ball circle (blue) drawn on (H, W, 3)
+    RGB ``image_rgb``, in full-size image pixels."""
     out = np.ascontiguousarray(image_rgb.copy())
     ln = per.lines
     for s in np.flatnonzero(np.asarray(ln.valid[i])):
@@ -76,6 +93,8 @@ def _blob_view(labels: np.ndarray) -> np.ndarray:
 
 
 def debug_views(out: Path, frames, stages, per, count: int) -> list[str]:
+    """Write debug_NN.png for the first ``count`` frames of a batch: raw | corrected |
+    classified | blobs | overlay, each 208x160 shown at 2x; returns the file names."""
     names = []
     for i in range(count):
         raw = _rgb(frames.image[i])
@@ -94,72 +113,64 @@ def debug_views(out: Path, frames, stages, per, count: int) -> list[str]:
     return names
 
 
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--config", default="configs/vision.yaml")
-    ap.add_argument("--out", default="out/vision")
-    ap.add_argument("overrides", nargs="*", help="key=value config overrides")
-    args = ap.parse_args(argv)
-    cfg = load_config(pipeline.VisionConfig, args.config, args.overrides)
-    out = Path(args.out)
+def evaluate(
+    cfg: pipeline.VisionConfig, tables_dir: str | Path, out: str | Path, progress: bool = True
+) -> dict:
+    """Score the tables in ``tables_dir`` on ``cfg.eval_frames`` held-out frames.
+
+    Writes metrics.json, config.yaml and the PNG views into ``out``; returns the metrics.
+    Distortion errors are in 8-bit component units over pixels the sensor did not clip.
+    """
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     dump_config(cfg, out / "config.yaml")
+    lut_path, distortion_path = pipeline.table_paths(tables_dir)
+    tables = pipeline.load_tables(lut_path, distortion_path)
+    fitted = read_distortion_tables(distortion_path)
+    _, header = read_color_lut(lut_path)
+    meta = header["meta"]
+    model = colors.ColorModel(
+        centres=jnp.asarray(meta["centres"], jnp.float32),
+        weights=jnp.asarray(meta["weights"], jnp.float32),
+    )
+    rebuilt = np.asarray(jax.jit(colors.build_lut)(model, meta["margin"]))
+    lut = np.asarray(tables.lut)
+
     params = pipeline.render_params(cfg)
-    key = jax.random.PRNGKey(cfg.seed)
-    k_cal, k_eval = jax.random.split(key)
-
-    t0 = time.perf_counter()
-    cal = pipeline.calibrate(cfg, params, k_cal)
-    lut = np.asarray(cal.tables.lut)
-    rebuilt = np.asarray(jax.jit(colors.build_lut)(cal.color_model, cfg.margin))
-    t_cal = time.perf_counter() - t0
-    dt = cal.tables.distortion
-    write_distortion_tables(
-        out / "distortion_tables.json",
-        cal.distortion_model.alpha,
-        cal.distortion_model.beta,
-        np.asarray(dt.radius),
-        np.asarray(dt.actual),
-    )
-    write_color_lut(
-        out / "color_lut.json",
-        lut,
-        {
-            "margin": cfg.margin,
-            "centres": np.asarray(cal.color_model.centres).tolist(),
-            "weights": np.asarray(cal.color_model.weights).tolist(),
-        },
-    )
-
     pparams = pipeline.pipeline_params(cfg)
+    _, k_eval = pipeline.job_keys(cfg)
     run = jax.jit(jax.vmap(pipeline.perceive_stages, in_axes=(0, 0, None, None)), static_argnums=3)
-    keys = jax.random.split(k_eval, -(-cfg.eval_frames // cfg.batch))
+    batches = tqdm(
+        pipeline.frame_batches(cfg, params, k_eval, cfg.eval_frames),
+        total=-(-cfg.eval_frames // cfg.batch),
+        desc="eval batches",
+        unit="batch",
+        disable=not progress,
+    )
     collected = []
-    for k in tqdm(keys, desc="eval batches"):
-        scenes, frames = render_batch(cfg, params, k)
+    for scenes, frames in batches:
         pipeline.check_inputs(frames.image, scenes.robot_from_camera)
-        per, stages = run(frames.image, scenes.robot_from_camera, cal.tables, pparams)
-        collected.append((scenes, frames, per, stages.classes))
-    scenes, frames, per, classes = jax.tree.map(lambda *x: np.concatenate(x), *collected)
+        per, stages = run(frames.image, scenes.robot_from_camera, tables, pparams)
+        if not collected:
+            first = jax.tree.map(np.asarray, (frames, stages, per))
+        collected.append(jax.tree.map(np.asarray, (scenes, frames, per, stages.classes)))
+    n = cfg.eval_frames
+    scenes, frames, per, classes = jax.tree.map(lambda *x: np.concatenate(x)[:n], *collected)
 
     actual, raw = frames.actual.astype(np.float64), frames.image.astype(np.float64)
-    corrected = np.asarray(
-        jax.vmap(distortion.correct, in_axes=(0, None))(jnp.asarray(frames.image), dt)
-    ).astype(np.float64)
+    correct = jax.jit(jax.vmap(distortion.correct, in_axes=(0, None)))
+    corrected = np.asarray(correct(jnp.asarray(frames.image), tables.distortion))
+    corrected = corrected.astype(np.float64)
     unclipped = (raw > 0) & (raw < 255)
     true_a, true_b = np.asarray(params.alpha), np.asarray(params.beta)
     result = {
-        "frames": int(frames.image.shape[0]),
-        "calibration_s": t_cal,
+        "frames": n,
+        "tables": str(tables_dir),
         "distortion": {
-            "alpha": np.asarray(cal.distortion_model.alpha).tolist(),
-            "beta": np.asarray(cal.distortion_model.beta).tolist(),
-            "alpha_rel_error": (
-                np.abs(cal.distortion_model.alpha - true_a) / np.abs(true_a)
-            ).tolist(),
-            "beta_rel_error": (
-                np.abs(cal.distortion_model.beta - true_b) / np.abs(true_b)
-            ).tolist(),
+            "alpha": fitted["alpha"].tolist(),
+            "beta": fitted["beta"].tolist(),
+            "alpha_rel_error": (np.abs(fitted["alpha"] - true_a) / np.abs(true_a)).tolist(),
+            "beta_rel_error": (np.abs(fitted["beta"] - true_b) / np.abs(true_b)).tolist(),
             "corrected_max_abs_error": float(np.abs(corrected - actual)[unclipped].max()),
             "raw_max_abs_error": float(np.abs(raw - actual)[unclipped].max()),
         },
@@ -179,26 +190,35 @@ def main(argv=None) -> dict:
         ),
         "labels_converged": float(np.mean(per.labels_converged)),
     }
-    first = jax.tree.map(lambda x: x[: cfg.batch], collected[0])
-    _, stages0 = run(first[1].image, first[0].robot_from_camera, cal.tables, pparams)
-    result["debug_views"] = debug_views(out, first[1], stages0, first[2], min(6, cfg.batch))
+    result["debug_views"] = debug_views(out, *first, min(6, cfg.batch))
     strip = [
         np.concatenate(
             [_rgb(frames.image[i]), CLASS_RGB[classes[i]], CLASS_RGB[frames.truth.classes[i]]],
             axis=1,
         )
-        for i in range(4)
+        for i in range(min(4, n))
     ]
     _png(out / "classified.png", np.concatenate(strip, axis=0))
     atomic_write_text(out / "metrics.json", json.dumps(result, indent=1) + "\n")
-    print(json.dumps(result, indent=1))
     return result
 
 
-def render_batch(cfg, params, key):
-    scenes, frames = pipeline.render_frames(cfg, params, key, cfg.batch)
-    return jax.tree.map(np.asarray, (scenes, frames))
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry; returns the exit status (2 for a config error)."""
+    args, cfg = train_vision.parse_config(
+        argv, "out/vision_eval", __doc__.splitlines()[0], tables=True
+    )
+    if cfg is None:
+        return 2
+    progress = not args.no_progress
+    tables_dir = args.tables
+    if tables_dir is None:
+        train_vision.train(cfg, args.out, progress)
+        tables_dir = args.out
+    result = evaluate(cfg, tables_dir, args.out, progress)
+    print(json.dumps(result, indent=1))
+    return 0
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(main())

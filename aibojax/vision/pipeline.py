@@ -8,22 +8,30 @@ on the classified image.
 
 ``calibrate`` does the offline part: fit the distortion from rendered uniform pages,
 then learn the colour classes from distortion-corrected rendered frames under
-randomized lighting, labelled by the renderer's truth, and build the LUT.
+randomized lighting, labelled by the renderer's truth, and build the LUT. The jobs are
+``train/vision.py`` (calibrate, export the tables to ``table_paths(folder)``) and
+``eval/eval_vision.py`` (``load_tables``, score held-out frames against truth).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
+from tqdm import tqdm
 
 from aibojax.config import in_range, non_negative, positive
 from aibojax.vision import blobs as blobslib
 from aibojax.vision import camera, colors, distortion, lines, objects, render
+
+# Exported table files, beside each other in one folder (see ``table_paths``).
+LUT_FILE = "color_lut.json"
+DISTORTION_FILE = "distortion_tables.json"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,12 +184,34 @@ def render_params(cfg: VisionConfig) -> render.RenderParams:
     return render.default_render_params(cfg.alpha, cfg.beta, cfg.noise_sigma)
 
 
-def render_frames(cfg: VisionConfig, params: render.RenderParams, key, n: int):
-    """``n`` random frames in batches of ``cfg.batch``: (scenes, frames) with leading n."""
-    out = [
-        render.random_frames(cfg.batch, params, k, (cfg.gain_min, cfg.gain_max))
-        for k in jax.random.split(key, -(-n // cfg.batch))
-    ]
+def job_keys(cfg: VisionConfig) -> tuple[jax.Array, jax.Array]:
+    """(calibration key, held-out key) from ``cfg.seed``: train and eval derive them the
+    same way, so held-out frames never repeat the training frames of the same seed."""
+    k_cal, k_eval = jax.random.split(jax.random.PRNGKey(cfg.seed))
+    return k_cal, k_eval
+
+
+def frame_batches(cfg: VisionConfig, params: render.RenderParams, key, n: int):
+    """Yield ceil(n / cfg.batch) batches of ``cfg.batch`` random (scenes, frames); the
+    last batch is whole (it may run past ``n``) so the render compiles for one size."""
+    for k in jax.random.split(key, -(-n // cfg.batch)):
+        yield render.random_frames(cfg.batch, params, k, (cfg.gain_min, cfg.gain_max))
+
+
+def render_frames(
+    cfg: VisionConfig, params: render.RenderParams, key, n: int, progress: bool = False
+):
+    """``n`` random frames (``frame_batches`` joined): (scenes, frames) with leading n."""
+    bar = tqdm(
+        frame_batches(cfg, params, key, n),
+        total=-(-n // cfg.batch),
+        desc="render frames",
+        unit="batch",
+        disable=not progress,
+    )
+    # Wait for each batch: dispatch is asynchronous, so the bar would otherwise finish
+    # before any rendering happened.
+    out = [jax.block_until_ready(b) for b in bar]
     return jax.tree.map(lambda *x: jnp.concatenate(x)[:n], *out)
 
 
@@ -192,8 +222,11 @@ class Calibration:
     tables: VisionTables
 
 
-def calibrate(cfg: VisionConfig, params: render.RenderParams, key) -> Calibration:
-    """Fit distortion from pages and learn the LUT from corrected, labelled frames."""
+def calibrate(
+    cfg: VisionConfig, params: render.RenderParams, key, progress: bool = False
+) -> Calibration:
+    """Fit distortion from ``cfg.pages`` pages and learn the LUT from
+    ``cfg.train_frames`` corrected, labelled frames (``progress``: a bar over them)."""
     k_pages, k_noise, k_frames, k_pick = jax.random.split(key, 4)
     page_colours = jax.random.uniform(
         k_pages,
@@ -206,13 +239,19 @@ def calibrate(cfg: VisionConfig, params: render.RenderParams, key) -> Calibratio
     )
     dmodel = distortion.fit_distortion(pages)
     dtables = distortion.build_tables(dmodel)
-    _, frames = render_frames(cfg, params, k_frames, cfg.train_frames)
+    _, frames = render_frames(cfg, params, k_frames, cfg.train_frames, progress)
     corrected = jax.jit(jax.vmap(distortion.correct, in_axes=(0, None)))(frames.image, dtables)
     pix, lab = corrected.reshape(-1, 3), frames.truth.classes.reshape(-1)
     pick = jax.random.choice(k_pick, pix.shape[0], (min(cfg.train_pixels, pix.shape[0]),), False)
     cmodel = colors.learn_color_model(pix[pick], lab[pick])
     lut = jax.jit(colors.build_lut)(cmodel, cfg.margin)
     return Calibration(dmodel, cmodel, VisionTables(distortion=dtables, lut=lut))
+
+
+def table_paths(folder) -> tuple[Path, Path]:
+    """(colour LUT header, distortion tables) paths of an exported table folder."""
+    folder = Path(folder)
+    return folder / LUT_FILE, folder / DISTORTION_FILE
 
 
 def load_tables(lut_path, distortion_path) -> VisionTables:
