@@ -164,6 +164,8 @@ class WalkEnv(Env):
         data = jax.tree.map(lambda new, safe: jnp.where(finite, new, safe), data,
                             standing.pipeline_state)
         obs = jnp.where(finite, obs, standing.obs)
+        # Keep metric keys that wrappers added (brax's EpisodeWrapper adds "reward").
+        metrics = {**state.metrics, **metrics}
         return state.replace(
             pipeline_state=data, obs=obs, reward=reward, done=done, metrics=metrics, info=info
         )
