@@ -119,18 +119,20 @@ def main() -> None:
     bad = [o for o in args.overrides if not o.startswith("pg.")]
     if bad:
         parser.error(f"overrides must start with 'pg.': {bad}")
-    rows = []
-    if not args.skip_pg:
-        rows.append(bench_pg([o[3:] for o in args.overrides], gpu))
-    if not args.skip_ppo:
-        steps = args.ppo_steps or (20_000_000 if gpu else 200_000)
-        rows.append(bench_ppo(steps, gpu))
     cols = ["learner", "backend", "worlds_per_iter", "iterations", "env_steps", "wall_s",
             "best_iter_speed", "t_0.2", "t_0.3", "final_speed_100_worlds",
             "final_fall_rate_100_worlds", "env_steps_per_s"]
-    print_table([{k: ("-" if r.get(k, "") is None else r.get(k, "")) for k in cols}
-                 for r in rows], cols)
-    write_report(args.out, "walk_learning", rows, thresholds=list(THRESHOLDS))
+    runs = [] if args.skip_pg else [lambda: bench_pg([o[3:] for o in args.overrides], gpu)]
+    if not args.skip_ppo:
+        steps = args.ppo_steps or (20_000_000 if gpu else 200_000)
+        runs.append(lambda: bench_ppo(steps, gpu))
+    rows = []
+    for run in runs:
+        rows.append(run())
+        # Written after each learner, so a later failure keeps the earlier figures.
+        write_report(args.out, "walk_learning", rows, thresholds=list(THRESHOLDS))
+        print_table([{k: ("-" if r.get(k, "") is None else r.get(k, "")) for k in cols}
+                     for r in rows], cols)
     print(f"wrote {args.out}")
 
 
