@@ -1,0 +1,135 @@
+"""Time and memory per robot of every localizer, batched with vmap.
+
+Each method gets the same batch of robots at random poses (states warmed up by a few
+updates from a known pose, so densities and particles look like a tracking run) and
+the same odometry and percepts. Per method it reports compile time apart, then the
+mean time of one batched motion update and one batched sensor update, per robot, and
+the bytes of belief per robot, all as ratios to MCL with 1000 particles measured in
+the same run. Runs unchanged on CPU and GPU (``jax.default_backend()`` is recorded).
+
+    python eval/bench_localization.py --robots 1000 --out out/bench/localization.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from aibojax.io.common import write_json_document
+from aibojax.localization import LocalizationParams, SensorSim, make_localizer, simulate_percepts
+
+DEFAULT_METHODS = ("plpdl:16", "plpdl:32", "plpdl:64", "markov:40", "markov:20",
+                   "markov:10", "mcl:100", "mcl:1000", "mcl_srl:1000")
+BASELINE = "mcl-1000"
+
+
+def _tree_bytes(tree) -> int:
+    return int(sum(np.asarray(x).nbytes for x in jax.tree.leaves(tree)))
+
+
+def bench_method(spec: str, robots: int, repeats: int, seed: int) -> dict:
+    method, size = spec.split(":")
+    loc = make_localizer(method, int(size))
+    params = LocalizationParams()
+    key = jax.random.PRNGKey(seed)
+    k_pose, k_init, k_obs, k_run = jax.random.split(key, 4)
+    lim = jnp.array([2.5, 1.6, np.pi])
+    poses = jax.random.uniform(k_pose, (robots, 3), minval=-1.0, maxval=1.0) * lim
+    pans = jnp.zeros((robots,))
+    obs_keys = jax.random.split(k_obs, robots)
+    percepts = jax.vmap(simulate_percepts, in_axes=(0, 0, 0, None, None))(
+        obs_keys, poses, pans, loc.features, SensorSim())
+    odo = jnp.tile(jnp.array([0.02, 0.0, 0.03]), (robots, 1))
+    init = jax.jit(jax.vmap(lambda k, p: loc.init(k, params, p)))
+    motion = jax.jit(jax.vmap(loc.motion_update))
+    sensor = jax.jit(jax.vmap(loc.sensor_update))
+    estimate = jax.jit(jax.vmap(loc.estimate))
+    keys = jax.random.split(k_init, robots)
+
+    t0 = time.perf_counter()
+    state = jax.block_until_ready(init(keys, poses))
+    state = jax.block_until_ready(motion(state, odo, keys))
+    t_compile_motion = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    state = jax.block_until_ready(sensor(state, percepts, keys))
+    t_compile_sensor = time.perf_counter() - t0
+    for _ in range(3):  # warm the beliefs up
+        state = sensor(motion(state, odo, keys), percepts, keys)
+    jax.block_until_ready(state)
+
+    def timed(fn, *args):
+        times = []
+        for i in range(repeats):
+            ks = jax.random.split(jax.random.fold_in(k_run, i), robots)
+            t = time.perf_counter()
+            jax.block_until_ready(fn(*args, ks))
+            times.append(time.perf_counter() - t)
+        return float(np.median(times))
+
+    t_motion = timed(motion, state, odo)
+    t_sensor = timed(sensor, state, percepts)
+    pose, _ = estimate(state)
+    err = np.hypot(*(np.asarray(pose[:, :2]) - np.asarray(poses[:, :2])).T)
+    return {
+        "method": loc.name,
+        "robots": robots,
+        "compile_s": t_compile_motion + t_compile_sensor,
+        "motion_us_per_robot": 1e6 * t_motion / robots,
+        "sensor_us_per_robot": 1e6 * t_sensor / robots,
+        "update_us_per_robot": 1e6 * (t_motion + t_sensor) / robots,
+        "belief_bytes_per_robot": loc.memory_bytes,
+        "state_bytes_per_robot": _tree_bytes(state) // robots,
+        "tracking_error_m_mean": float(np.mean(err)),
+    }
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--robots", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                    help="comma-separated method:size list")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="out/bench/localization.json")
+    args = ap.parse_args(argv)
+    if args.robots <= 0 or args.repeats <= 0:
+        ap.error(f"--robots {args.robots} and --repeats {args.repeats} must be positive")
+    specs = [s for s in args.methods.split(",") if s]
+    rows = []
+    for spec in specs:
+        rows.append(bench_method(spec, args.robots, args.repeats, args.seed))
+        r = rows[-1]
+        print(f"{r['method']:>14}: {r['update_us_per_robot']:9.1f} us/robot "
+              f"({r['compile_s']:.1f} s compile)", flush=True)
+    base = next((r for r in rows if r["method"] == BASELINE), None)
+    for r in rows:
+        r["time_vs_mcl1000"] = (r["update_us_per_robot"] / base["update_us_per_robot"]
+                                if base else None)
+        r["memory_vs_mcl1000"] = (r["belief_bytes_per_robot"] / base["belief_bytes_per_robot"]
+                                  if base else None)
+    device = f"{jax.default_backend()}: {jax.devices()[0].device_kind}"
+    print(f"\nlocalization benchmark, {args.robots} robots, {device}, {platform.node()}")
+    print(f"{'method':>14} {'motion us':>10} {'sensor us':>10} {'update us':>10} "
+          f"{'x MCL1000':>9} {'bytes':>8} {'x MCL1000':>9} {'compile s':>9}")
+    for r in rows:
+        tr = "" if r["time_vs_mcl1000"] is None else f"{r['time_vs_mcl1000']:.3f}"
+        mr = "" if r["memory_vs_mcl1000"] is None else f"{r['memory_vs_mcl1000']:.3f}"
+        print(f"{r['method']:>14} {r['motion_us_per_robot']:10.1f} "
+              f"{r['sensor_us_per_robot']:10.1f} {r['update_us_per_robot']:10.1f} {tr:>9} {r['belief_bytes_per_robot']:8d} "
+              f"{mr:>9} {r['compile_s']:9.1f}")
+    doc = {"format": "aibojax.localization.bench", "schema_version": 1,
+           "backend": jax.default_backend(), "device": device, "host": platform.node(),
+           "date": time.strftime("%Y-%m-%d %H:%M:%S UTC", time.gmtime()),
+           "robots": args.robots, "repeats": args.repeats, "rows": rows}
+    write_json_document(Path(args.out), doc)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
