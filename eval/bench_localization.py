@@ -121,7 +121,8 @@ def main(argv=None) -> None:
         tr = "" if r["time_vs_mcl1000"] is None else f"{r['time_vs_mcl1000']:.3f}"
         mr = "" if r["memory_vs_mcl1000"] is None else f"{r['memory_vs_mcl1000']:.3f}"
         print(f"{r['method']:>14} {r['motion_us_per_robot']:10.1f} "
-              f"{r['sensor_us_per_robot']:10.1f} {r['update_us_per_robot']:10.1f} {tr:>9} {r['belief_bytes_per_robot']:8d} "
+              f"{r['sensor_us_per_robot']:10.1f} {r['update_us_per_robot']:10.1f} {tr:>9} "
+              f"{r['belief_bytes_per_robot']:8d} "
               f"{mr:>9} {r['compile_s']:9.1f}")
     doc = {"format": "aibojax.localization.bench", "schema_version": 1,
            "backend": jax.default_backend(), "device": device, "host": platform.node(),
