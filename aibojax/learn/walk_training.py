@@ -65,7 +65,7 @@ class WalkTrainConfig:
     episode_seconds: float = dataclasses.field(default=3.0, metadata=positive())
     warmup_seconds: float = dataclasses.field(default=1.0, metadata=positive())
     backend: str = dataclasses.field(default="mujoco", metadata=one_of("mujoco", "mjx"))
-    physics: str = dataclasses.field(default="fast", metadata=one_of("fast", "accurate"))
+    physics: str = dataclasses.field(default="fast", metadata=one_of("fast", "fast_cg", "accurate"))
     randomization: Randomization = Randomization()
     checkpoint_every: int = dataclasses.field(default=5, metadata=positive())
     final_eval_worlds: int = dataclasses.field(default=100, metadata=positive())

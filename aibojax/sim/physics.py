@@ -33,7 +33,9 @@ class PhysicsSettings:
 
 ACCURATE = PhysicsSettings()
 FAST = PhysicsSettings(timestep=0.004, iterations=2, ls_iterations=5, eulerdamp=False)
-SETTINGS = {"accurate": ACCURATE, "fast": FAST}
+# For accelerators: the conjugate-gradient solver needs no factorization per step.
+FAST_CG = dataclasses.replace(FAST, solver="cg")
+SETTINGS = {"accurate": ACCURATE, "fast": FAST, "fast_cg": FAST_CG}
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,

@@ -50,7 +50,7 @@ class RewardWeights:
 @dataclasses.dataclass(frozen=True)
 class WalkEnvConfig:
     mode: str = dataclasses.field(default="gait", metadata=one_of("gait", "joint"))
-    physics: str = dataclasses.field(default="fast", metadata=one_of("fast", "accurate"))
+    physics: str = dataclasses.field(default="fast", metadata=one_of("fast", "fast_cg", "accurate"))
     theta: float = dataclasses.field(default=0.0, metadata=in_range(-3.1416, 3.1416))
     backward: bool = False
     joint_action_scale: float = dataclasses.field(default=0.5, metadata=positive())
