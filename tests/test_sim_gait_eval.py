@@ -48,16 +48,25 @@ def test_mjx_agrees_with_c_mujoco(fast_world):
     assert np.all(np.asarray(mjx_r.speed) > 0.05)
 
 
-def test_fast_settings_agree_with_accurate(fast_world):
-    """Per-gait mean speed over 16 randomized worlds within 0.015 m/s (about 3 standard
-    errors) between the training settings and MuJoCo's defaults."""
+@pytest.fixture(scope="module")
+def accurate_speeds():
     params = jnp.asarray(np.repeat(GAITS, 16, axis=0))
-    key = jax.random.key(4)
-    accurate = evaluate_gaits(WalkWorld.create("accurate"), params, key, 4.0, backend="mujoco")
-    fast = evaluate_gaits(fast_world, params, key, 4.0, backend="mujoco")
-    a = np.asarray(accurate.speed).reshape(3, 16).mean(1)
-    f = np.asarray(fast.speed).reshape(3, 16).mean(1)
-    np.testing.assert_allclose(f, a, atol=0.015)
+    r = evaluate_gaits(WalkWorld.create("accurate"), params, jax.random.key(4), 4.0,
+                       backend="mujoco")
+    return np.asarray(r.speed).reshape(3, 16).mean(1)
+
+
+@pytest.mark.parametrize("settings", ["fast", "fast_cg"])
+def test_fast_settings_agree_with_accurate(settings, fast_world, accurate_speeds):
+    """Per-gait mean speed over 16 randomized worlds within 0.015 m/s (about 3 standard
+    errors) between a training setting and MuJoCo's defaults, and no world falls."""
+    world = fast_world if settings == "fast" else WalkWorld.create(settings)
+    params = jnp.asarray(np.repeat(GAITS, 16, axis=0))
+    r = evaluate_gaits(world, params, jax.random.key(4), 4.0, backend="mujoco")
+    f = np.asarray(r.speed).reshape(3, 16).mean(1)
+    np.testing.assert_allclose(f, accurate_speeds, atol=0.015)
+    assert not np.any(np.asarray(r.fell))
+    a = accurate_speeds
     assert a[2] > a[1] > a[0] > 0.08  # the gaits are really different
 
 
