@@ -64,7 +64,8 @@ class CellGrid:
             raise ConfigError(f"config key 'cells.types': walk type names repeat: {names}")
         if not self.backward or len(set(self.backward)) != len(self.backward):
             raise ConfigError(
-                f"config key 'cells.backward' = {list(self.backward)}: give false, true or both, once"
+                f"config key 'cells.backward' = {list(self.backward)}: "
+                "give false, true or both, once"
             )
 
 

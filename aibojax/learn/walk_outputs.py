@@ -75,15 +75,21 @@ def write_video(world, params: np.ndarray, cells, cell: int, seconds: float,
     cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
     cam.trackbodyid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
     cam.distance, cam.elevation, cam.azimuth = 0.9, -20.0, 120.0
+    scene = mujoco.MjvOption()
+    scene.geomgroup[3] = 1  # the torso and head are collision geoms (group 3): show them
     every = max(1, int(round(1.0 / (VIDEO_FPS * C.CONTROL_DT))))
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".mp4")
     os.close(fd)
-    with imageio.get_writer(tmp, fps=VIDEO_FPS, macro_block_size=8) as writer:
+    with warnings.catch_warnings():
+        # imageio starts ffmpeg by fork + exec, which is safe beside JAX's threads.
+        warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
+        writer = imageio.get_writer(tmp, fps=VIDEO_FPS, macro_block_size=8)
+    with writer:
         for i, leg_ctrl in enumerate(ctrls):
             data.ctrl[:12] = leg_ctrl
             mujoco.mj_step(model, data, nstep=world.substeps)
             if i % every == 0:
-                renderer.update_scene(data, camera=cam)
+                renderer.update_scene(data, camera=cam, scene_option=scene)
                 writer.append_data(renderer.render())
     renderer.close()
     os.replace(tmp, path)

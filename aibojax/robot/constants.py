@@ -113,7 +113,8 @@ MASSES = {
 TOTAL_MASS = 1.618
 TORSO_COM_Z = -0.020
 
-# Standing pose used by the MJCF keyframe (paws under the shoulders, 0.115 m below): joints (LF, RF, LH, RH) x (j1, j2, j3), radians.
+# Standing pose used by the MJCF keyframe (paws under the shoulders, 0.115 m below):
+# joints (LF, RF, LH, RH) x (j1, j2, j3), radians.
 STAND_LEG_JOINTS = np.deg2rad(
     np.array([[25.0, 8.0, 50.0], [25.0, 8.0, 50.0], [28.0, 8.0, 45.0], [28.0, 8.0, 45.0]])
 )

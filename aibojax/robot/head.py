@@ -8,7 +8,6 @@ import jax.numpy as jnp
 from aibojax.robot import constants as C
 from aibojax.robot.kinematics import _solve_cos_sin, rotation
 
-
 # Neck tilts tried, in order, when no tilt is given: the seed's 0 first, then lower.
 TILT_CANDIDATES = jnp.deg2rad(jnp.array([0.0, -15.0, -30.0, -45.0, -60.0, -80.0]))
 

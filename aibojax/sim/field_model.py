@@ -119,14 +119,16 @@ def field_xml(field: Field = DEFAULT_FIELD) -> str:
     r = field.ball_radius
     inertia = 2.0 / 3.0 * BALL_MASS * r * r  # thin-walled hollow sphere
     body = [
-        f'    <geom name="carpet" type="plane" size="{_f(field.carpet_length / 2, field.carpet_width / 2, 0.1)}"'
+        f'    <geom name="carpet" type="plane" '
+        f'size="{_f(field.carpet_length / 2, field.carpet_width / 2, 0.1)}"'
         f' rgba="{RGBA[ColorClass.GREEN]}" friction="1.0 0.005 0.0001"/>',
         *_lines(field), *_goals(field), *_beacons(field), *_walls(field),
         f'    <body name="ball" pos="0 0 {r:.6g}">',
         '      <freejoint name="ball"/>',
         f'      <geom name="ball" type="sphere" size="{r:.6g}" rgba="{RGBA[ColorClass.ORANGE]}"'
         ' friction="0.6 0.005 0.0001" condim="6"/>',
-        f'      <inertial pos="0 0 0" mass="{BALL_MASS:.6g}" diaginertia="{_f(inertia, inertia, inertia)}"/>',
+        f'      <inertial pos="0 0 0" mass="{BALL_MASS:.6g}" '
+        f'diaginertia="{_f(inertia, inertia, inertia)}"/>',
         '    </body>',
     ]
     return "\n".join([

@@ -25,6 +25,7 @@ from aibojax.robot import constants as C
 from aibojax.sim.randomization import Randomization, WorldParams, sample_world
 from aibojax.sim.world import WalkWorld, leg_max_step, rate_limit, torso_up_and_yaw
 
+DEFAULT_RANDOMIZATION = Randomization()
 FALL_HEIGHT = 0.07  # m: torso origin below this is a fall (standing is about 0.125)
 FALL_UP_Z = 0.5  # body z axis tilted more than 60 degrees is a fall
 
@@ -91,7 +92,7 @@ def evaluate_gaits(
     seconds: float = 4.0,
     command: WalkCommand | None = None,
     backend: str = "mjx",
-    randomization: Randomization = Randomization(),
+    randomization: Randomization = DEFAULT_RANDOMIZATION,
     warmup: float = 1.0,
     world_ids: jax.Array | None = None,
 ) -> GaitResult:
@@ -146,7 +147,8 @@ def per_world_commands(command: WalkCommand, batch: int) -> WalkCommand:
     if command.theta.ndim == 0:
         return jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), command)
     if command.theta.shape != (batch,):
-        raise ValueError(f"command.theta has shape {command.theta.shape}; expected () or ({batch},)")
+        raise ValueError(
+            f"command.theta has shape {command.theta.shape}; expected () or ({batch},)")
     return command
 
 

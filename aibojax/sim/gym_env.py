@@ -51,7 +51,8 @@ class WalkGymEnv(gym.Env):
     def step(self, action):
         action = np.asarray(action, np.float32)
         if action.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {action.shape}")
+            raise ValueError(
+                f"action must have shape {self.action_space.shape}, got {action.shape}")
         ctrl, period = self._control(jnp.asarray(action), jnp.asarray(self._data.ctrl), self._info)
         self._data.ctrl[:] = np.asarray(ctrl)
         for _ in range(self.env.world.substeps):
