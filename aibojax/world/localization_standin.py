@@ -8,7 +8,7 @@ Why the match still uses it now that ``aibojax.localization.api`` exists: a real
 per robot costs several whole match ticks (on the dev CPU, 2026-12-14: ``mcl`` with 16
 particles plus its percept simulator ran 6.3k robot-updates/s, ``plpdl`` with 8 break
 points 1.3k, against about 50k robot-ticks/s for the whole match with this stand-in;
-``eval/RESULTS_team.md``), and it would add 20 to 70 s of compilation.
+``eval/RESULTS.md``), and it would add 20 to 70 s of compilation.
 """
 
 from __future__ import annotations
