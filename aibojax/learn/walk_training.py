@@ -156,8 +156,8 @@ def train(cfg: WalkTrainConfig, out_dir: str | Path, progress: bool = True,
             rows = _log_rows(it, cells, ev, np.asarray(state.best_score), env_steps, wall)
             history.extend(rows)
             logger.write(it, rows)
-            bar.set_postfix(score=f"{ev.score[:, 0].max():.3f}",
-                            speed=f"{ev.terms['speed'][:, 0].max():.3f}",
+            bar.set_postfix(best_speed=f"{max(r['term_speed'] for r in history):.3f}",
+                            speed=f"{ev.terms['speed'][:, 0].mean():.3f}",
                             steps_s=f"{ev.physics_steps / ev.seconds:,.0f}")
             if (it + 1) % cfg.checkpoint_every == 0 or it + 1 == end:
                 _write_log(out / "log.csv", history)
