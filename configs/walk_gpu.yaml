@@ -27,4 +27,4 @@ backend: mjx
 physics: fast
 checkpoint_every: 10
 final_eval_worlds: 100
-video_seconds: 4.0
+video_seconds: 4.0       # needs offscreen GL (EGL/OSMesa) and imageio-ffmpeg; else skipped

@@ -80,10 +80,17 @@ def write_video(world, params: np.ndarray, cells, cell: int, seconds: float,
     every = max(1, int(round(1.0 / (VIDEO_FPS * C.CONTROL_DT))))
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".mp4")
     os.close(fd)
-    with warnings.catch_warnings():
-        # imageio starts ffmpeg by fork + exec, which is safe beside JAX's threads.
-        warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
-        writer = imageio.get_writer(tmp, fps=VIDEO_FPS, macro_block_size=8)
+    try:
+        with warnings.catch_warnings():
+            # imageio starts ffmpeg by fork + exec, which is safe beside JAX's threads.
+            warnings.filterwarnings("ignore", "os.fork", RuntimeWarning)
+            writer = imageio.get_writer(tmp, fps=VIDEO_FPS, macro_block_size=8)
+    except Exception as err:  # noqa: BLE001 - no mp4 backend (imageio-ffmpeg) here
+        renderer.close()
+        os.remove(tmp)
+        warnings.warn(f"no video: cannot write mp4 ({err}); install imageio-ffmpeg",
+                      stacklevel=2)
+        return None
     with writer:
         for i, leg_ctrl in enumerate(ctrls):
             data.ctrl[:12] = leg_ctrl
