@@ -4,11 +4,16 @@ statistics, with fixed capacity per class.
 Connectivity: 4-connected by default (a pixel joins its left, right, upper and lower
 neighbours of the same class; ``scipy.ndimage.label``'s default), or 8-connected.
 
-Labelling is iterative min-label propagation: every pixel starts with its own flat
-index; each round takes the minimum over same-class neighbours, then jumps pointers
-twice (label <- label of the pixel it names), which halves chain lengths. It stops when
-nothing changes or after ``max_iters`` rounds (``converged`` says which). A component's
-label is the flat index (row * W + column) of its first pixel in raster order.
+Labelling works on horizontal runs (maximal same-class row segments), then merges runs
+of neighbouring rows by parent pointers, like a parallel union-find (Shiloach-Vishkin
+hooking): every pixel starts pointing at the first pixel of its run. Each round, for
+every link between two rows, the root with the larger index is hooked onto the smaller
+root (a scatter-min), then pointers jump until every pixel points at a root. A convex
+blob is done in one round; each further round is needed only where a component's runs
+meet from two sides (a U, a spiral). It stops when every link joins pixels with the same
+root, or after ``max_iters`` rounds (``converged`` says which). A component's label is
+the flat index (row * W + column) of its first pixel in raster order: pointers only ever
+decrease and stay within the component, so the fixed point is the component's minimum.
 """
 
 from __future__ import annotations
@@ -37,6 +42,31 @@ def _shift(a: jnp.ndarray, dv: int, du: int, fill) -> jnp.ndarray:
     return padded[1 + dv : 1 + dv + h, 1 + du : 1 + du + w]
 
 
+def _compress(parent: jnp.ndarray, flat_parent: jnp.ndarray) -> jnp.ndarray:
+    """Jump (H, W) pointers into the (H * W + 1,) table ``flat_parent`` until each names
+    a root (a pixel pointing at itself; H * W is the outside-the-mask sentinel)."""
+
+    def cond(state):
+        return jnp.any(state[0] != state[1])
+
+    def body(state):
+        p, _ = state
+        return flat_parent[p], p
+
+    return jax.lax.while_loop(cond, body, (flat_parent[parent], parent))[0]
+
+
+def _row_cummax(a: jnp.ndarray) -> jnp.ndarray:
+    """Running maximum along each row of a (H, W) array, by log2(W) shifted maxima:
+    dense slices, several times faster on CPU than ``lax.cummax``'s scan lowering."""
+    w = a.shape[1]
+    d = 1
+    while d < w:
+        a = jnp.maximum(a, jnp.pad(a, ((0, 0), (d, 0)), constant_values=0)[:, :w])
+        d *= 2
+    return a
+
+
 def label_components(
     classes: jnp.ndarray, mask: jnp.ndarray, connectivity: int = 4, max_iters: int = 256
 ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
@@ -46,6 +76,7 @@ def label_components(
       classes: (H, W) integer class image.
       mask: (H, W) bool, pixels to label.
       connectivity: 4 or 8 (static).
+      max_iters: most hooking rounds (static).
     Returns:
       labels (H, W) int32 (H * W outside the mask), converged () bool, rounds () int32.
     """
@@ -53,32 +84,44 @@ def label_components(
         raise ValueError(f"connectivity must be 4 or 8, got {connectivity}")
     h, w = classes.shape
     n = h * w
-    offsets = [(-1, 0), (1, 0), (0, -1), (0, 1)]
-    if connectivity == 8:
-        offsets += [(-1, -1), (-1, 1), (1, -1), (1, 1)]
-    same = [
-        mask & _shift(mask, dv, du, False) & (classes == _shift(classes, dv, du, -1))
-        for dv, du in offsets
-    ]
-    init = jnp.where(mask, jnp.arange(n, dtype=jnp.int32).reshape(h, w), n)
 
-    def jump(lab):
-        flat = jnp.concatenate([lab.reshape(-1), jnp.array([n], jnp.int32)])
-        return flat[lab]
+    def link(dv, du):
+        return mask & _shift(mask, dv, du, False) & (classes == _shift(classes, dv, du, -1))
+
+    left = link(0, -1)
+    # The latest run start at or left of a pixel (columns are >= 0) is its run's start.
+    cols = jnp.broadcast_to(jnp.arange(w, dtype=jnp.int32), (h, w))
+    rows = jnp.arange(h, dtype=jnp.int32)[:, None] * w
+    start = _row_cummax(jnp.where(left, 0, cols))
+    init = jnp.where(mask, rows + start, n)
+    up = link(-1, 0)
+    # Of the vertical links between the same two runs only the leftmost is needed: the
+    # rest hook the same roots and would only collide in the scatter.
+    up &= ~(_shift(up, 0, -1, False) & left & _shift(left, -1, 0, False))
+    links = [((-1, 0), up)]
+    if connectivity == 8:
+        links += [((-1, -1), link(-1, -1)), ((-1, 1), link(-1, 1))]
+
+    def consistent(lab):
+        return ~jnp.any(jnp.stack([s & (lab != _shift(lab, dv, du, n)) for (dv, du), s in links]))
 
     def step(state):
         lab, _, it = state
-        new = lab
-        for s, (dv, du) in zip(same, offsets, strict=True):
-            new = jnp.minimum(new, jnp.where(s, _shift(lab, dv, du, n), n))
-        new = jump(jump(new))
-        return new, jnp.any(new != lab), it + 1
+        flat = jnp.concatenate([lab.reshape(-1), jnp.array([n], jnp.int32)])
+        for (dv, du), s in links:
+            other = _shift(lab, dv, du, n)
+            # Index n + 1 lies past the table: pixels without this link update nothing.
+            hi = jnp.where(s, jnp.maximum(lab, other), n + 1)
+            flat = flat.at[hi.reshape(-1)].min(jnp.minimum(lab, other).reshape(-1), mode="drop")
+        lab = _compress(lab, flat)
+        return lab, consistent(lab), it + 1
 
     def cond(state):
-        return state[1] & (state[2] < max_iters)
+        return ~state[1] & (state[2] < max_iters)
 
-    lab, changed, rounds = jax.lax.while_loop(cond, step, (init, jnp.array(True), jnp.int32(0)))
-    return lab, ~changed, rounds
+    state = (init, consistent(init), jnp.int32(0))
+    lab, converged, rounds = jax.lax.while_loop(cond, step, state)
+    return lab, converged, rounds
 
 
 @struct.dataclass
