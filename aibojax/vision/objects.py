@@ -4,7 +4,8 @@ All positions are in the frame of the camera pose given (``frame_from_camera``, 
 the floor); with the robot-frame pose they are relative to the robot, metres.
 
 - Ball: the largest dense orange blob. Its border pixels (pixels of the blob with a
-  4-neighbour outside it, not on the image edge, where the silhouette is cut) are
+  4-neighbour outside it, not on the image edge, where the silhouette is cut; looked
+  for only in a window over the blob's bounding box, see ``fit_ball_circle``) are
   binned by angle around the blob centroid; the farthest border pixel of each bin is
   kept, and the circle through each of 16 triples of bins about 120 degrees apart is
   averaged (centre and radius). The centre ray meets the plane z = ball radius at the
@@ -33,6 +34,7 @@ from aibojax.vision.blobs import BLOB_CLASSES, Blobs
 
 NUM_BINS = 16
 TRIPLE_STEP = 5  # bins i, i + 5, i + 10 of 16: about 112 degrees apart
+BALL_WINDOW = 48  # grid points per side of the circle fit's window (pixels up to 48 wide)
 
 
 def _slot(c: ColorClass) -> int:
@@ -88,19 +90,37 @@ def _circumcircle(p1, p2, p3):
     return centre, jnp.linalg.norm(p1 - centre, axis=-1), ok
 
 
-def fit_ball_circle(labels: jnp.ndarray, label: jnp.ndarray, centroid: jnp.ndarray):
+def fit_ball_circle(
+    labels: jnp.ndarray,
+    label: jnp.ndarray,
+    centroid: jnp.ndarray,
+    bbox: jnp.ndarray,
+    window: int = BALL_WINDOW,
+):
     """Circle of the blob ``label`` in a (H, W) label image from its border pixels.
+
+    Only a ``window`` x ``window`` grid over the blob's (4,) ``bbox`` (u_min, v_min,
+    u_max, v_max) is looked at: every pixel of it when the box fits (the same border as
+    a whole-image scan), else every k-th pixel with the smallest k that covers the box,
+    the border then taken between grid neighbours k pixels apart.
 
     Returns centre (2,) image coordinates, radius () pixels, ok () bool (at least one
     non-degenerate triple).
     """
     h, w = labels.shape
-    inside = labels == label
-    padded = jnp.pad(inside, 1, constant_values=True)
-    outside_nb = ~padded[:-2, 1:-1] | ~padded[2:, 1:-1] | ~padded[1:-1, :-2] | ~padded[1:-1, 2:]
-    v, u = jnp.meshgrid(jnp.arange(h), jnp.arange(w), indexing="ij")
+    extent = jnp.maximum(bbox[2] - bbox[0], bbox[3] - bbox[1]) + 1
+    stride = jnp.maximum(-(-extent // window), 1)
+    # Grid points -1 .. window around the box corner, so each point has its neighbours.
+    steps = jnp.arange(-1, window + 1) * stride
+    v, u = jnp.meshgrid(bbox[1] + steps, bbox[0] + steps, indexing="ij")
+    in_image = (u >= 0) & (u < w) & (v >= 0) & (v < h)
+    inside = in_image & (labels[jnp.clip(v, 0, h - 1), jnp.clip(u, 0, w - 1)] == label)
+    # Off the image counts as inside: the silhouette is cut there, not bounded.
+    out = ~inside & in_image
+    outside_nb = out[:-2, 1:-1] | out[2:, 1:-1] | out[1:-1, :-2] | out[1:-1, 2:]
+    v, u = v[1:-1, 1:-1], u[1:-1, 1:-1]
     on_edge = (u == 0) | (u == w - 1) | (v == 0) | (v == h - 1)
-    border = inside & outside_nb & ~on_edge
+    border = inside[1:-1, 1:-1] & outside_nb & ~on_edge
     xy = jnp.stack([u + 0.5, v + 0.5], -1).astype(jnp.float32)
     rel = xy - centroid
     dist = jnp.linalg.norm(rel, axis=-1)
@@ -110,11 +130,14 @@ def fit_ball_circle(labels: jnp.ndarray, label: jnp.ndarray, centroid: jnp.ndarr
         ).astype(jnp.int32)
         % NUM_BINS
     )
-    # Farthest border pixel per bin as one integer max: distance (1/64 px) then index.
-    npix = h * w
-    key = jnp.where(border, jnp.round(dist * 64).astype(jnp.int32) * npix + v * w + u, -1)
-    # One bin at a time: (H, W) live per frame, not (16, H, W), for large batches.
-    best_key = jax.lax.map(lambda b: jnp.max(jnp.where(bins == b, key, -1)), jnp.arange(NUM_BINS))
+    # Farthest border pixel per bin as one integer max: distance (1/64 px) then grid index.
+    npix = window * window
+    key = jnp.where(
+        border,
+        jnp.round(dist * 64).astype(jnp.int32) * npix + jnp.arange(npix).reshape(window, window),
+        -1,
+    )
+    best_key = jnp.max(jnp.where(bins == jnp.arange(NUM_BINS)[:, None, None], key, -1), axis=(1, 2))
     has = best_key >= 0
     best = jnp.maximum(best_key, 0) % npix
     pts = xy.reshape(-1, 2)[best]
@@ -124,8 +147,9 @@ def fit_ball_circle(labels: jnp.ndarray, label: jnp.ndarray, centroid: jnp.ndarr
     ok = ok & has[i] & has[j] & has[k]
     n = jnp.maximum(ok.sum(), 1)
     centre = jnp.where(ok[:, None], centre, 0.0).sum(0) / n
-    # Border pixel centres lie half a pixel inside the silhouette.
-    radius = jnp.where(ok, radius, 0.0).sum() / n + 0.5
+    # Border pixel centres lie half a pixel inside the silhouette (half a grid step on
+    # a coarser grid: the silhouette lies anywhere up to a step beyond them).
+    radius = jnp.where(ok, radius, 0.0).sum() / n + 0.5 * stride
     return centre, radius, ok.any()
 
 
@@ -141,7 +165,9 @@ def recognise_ball(
     valid = blobs.valid[s]
     k = jnp.argmax(valid)  # slots are sorted by area: the first valid is the largest
     found = valid[k]
-    centre, radius, ok = fit_ball_circle(labels, blobs.label[s, k], blobs.centroid[s, k])
+    centre, radius, ok = fit_ball_circle(
+        labels, blobs.label[s, k], blobs.centroid[s, k], blobs.bbox[s, k]
+    )
     centre = jnp.where(ok, centre, blobs.centroid[s, k])
     radius = jnp.where(ok, radius, jnp.sqrt(blobs.area[s, k] / jnp.pi))
     on_plane, plane_ok = camera.pixel_to_plane(pose, centre, f.ball_radius, intr)
