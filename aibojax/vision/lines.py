@@ -144,7 +144,8 @@ def _grow(member, seed_xy, xy, params: LineParams):
     """Region of one line inside ``member`` grown from ``seed_xy`` (see module doc)."""
     near_seed = member & (jnp.linalg.norm(xy - seed_xy, axis=-1) <= params.seed_radius)
 
-    def body(_, region):
+    def body(state):
+        region, _, it = state
         c, e, n = _fit(region, xy)
         rel = xy - c
         along = rel @ e
@@ -153,9 +154,13 @@ def _grow(member, seed_xy, xy, params: LineParams):
         lo = jnp.where(region, along, jnp.inf).min() - params.step
         hi = jnp.where(region, along, -jnp.inf).max() + params.step
         take = member & (perp <= params.tol + 1.5 * rms) & (along >= lo) & (along <= hi)
-        return jnp.where(n >= 3, take | near_seed, region)
+        new = jnp.where(n >= 3, take | near_seed, region)
+        return new, jnp.any(new != region), it + 1
 
-    return jax.lax.fori_loop(0, params.grow_iters, body, near_seed)
+    # A round is a function of the region alone: once it stops changing it is final,
+    # so stopping early gives the same region as all ``grow_iters`` rounds.
+    state = (near_seed, jnp.array(True), jnp.int32(0))
+    return jax.lax.while_loop(lambda s: s[1] & (s[2] < params.grow_iters), body, state)[0]
 
 
 def _segment(region, xy):
@@ -272,10 +277,17 @@ def detect_lines(
     def per_seed(taken, seed_at):
         seed, k = seed_at
         ok = (seed >= 0) & (idx[k] == seed) & ~taken[k]
-        member = (comp == comp[k]) & present & ~taken & ok
-        region = _grow(member, pts[k], pts, params)
-        ends, count = _segment(region, pts)
-        return taken | region, (ends, count.astype(jnp.int32))
+
+        def grow():
+            member = (comp == comp[k]) & present & ~taken
+            region = _grow(member, pts[k], pts, params)
+            ends, count = _segment(region, pts)
+            return taken | region, (ends, count.astype(jnp.int32))
+
+        # Most seeds lie on a line an earlier seed took: skip their growth (unbatched;
+        # under vmap both branches run, as the unconditional growth did).
+        skip = (taken, (jnp.zeros((2, 2), jnp.float32), jnp.int32(0)))
+        return jax.lax.cond(ok, grow, lambda: skip)
 
     _, (ends, count) = jax.lax.scan(per_seed, jnp.zeros(idx.shape, bool), (seeds, at))
     ends, valid = _merge(ends, count >= params.min_pixels, params)
