@@ -17,17 +17,15 @@ import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+import jax
+import numpy as np
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from aibojax.benchmark import print_table, write_report  # noqa: E402
-from aibojax.io.common import TableError  # noqa: E402
-from aibojax.io.walk_table import load_walk_table  # noqa: E402
-from aibojax.learn.walk_objective import Cells, WalkObjective  # noqa: E402
-from aibojax.sim.randomization import Randomization  # noqa: E402
-from aibojax.sim.world import WalkWorld  # noqa: E402
+from aibojax.benchmark import print_table, write_report
+from aibojax.io.common import TableError
+from aibojax.io.walk_table import load_walk_table
+from aibojax.learn.walk_objective import Cells, WalkObjective
+from aibojax.sim.randomization import Randomization
+from aibojax.sim.world import WalkWorld
 
 
 def evaluate_table(table, worlds: int, seconds: float, backend: str, seed: int) -> list[dict]:

@@ -1,6 +1,8 @@
-"""Test configuration: CPU only, float32 defaults, a persistent compile cache."""
+"""Test configuration: CPU only, offscreen GL where a library for it exists."""
 
 import os
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
-os.environ.setdefault("MUJOCO_GL", "egl")
+from aibojax.gl import choose_offscreen_gl  # noqa: E402
+
+choose_offscreen_gl()

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
-# Offscreen rendering for the video: EGL unless the user chose otherwise.
-os.environ.setdefault("MUJOCO_GL", "egl")
+from aibojax.gl import choose_offscreen_gl
+
+choose_offscreen_gl()  # before mujoco is imported: it reads MUJOCO_GL once
 
 from aibojax.config import ConfigError, load_config  # noqa: E402
 from aibojax.learn.walk_training import WalkTrainConfig, train  # noqa: E402
