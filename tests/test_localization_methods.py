@@ -1,10 +1,15 @@
 """PLPDL, grid Markov and MCL: global localization, kidnap recovery, batching, bad input.
 
 One compiled batched step per method (``STEP_BATCH`` robots) serves the scripted
-scenario and the bad-input checks; one more per method checks 1000 robots.
+scenario and every bad-input check (the step also returns its motion-updated state, so
+the sensor update's behaviour is checked inside the same program); one more per method
+checks 1000 robots. Compiling is most of these tests' time, so no test compiles a
+program of its own.
 """
 
 from __future__ import annotations
+
+import functools
 
 import chex
 import jax
@@ -52,20 +57,28 @@ def runs():
 
 
 def _step_fn(loc):
+    """One update: (state after the motion update, state after both, pose, std)."""
     def step(state, odo, seen, key):
         k_m, k_s = jax.random.split(key)
-        state = loc.sensor_update(loc.motion_update(state, odo, k_m), seen, k_s)
+        moved = loc.motion_update(state, odo, k_m)
+        state = loc.sensor_update(moved, seen, k_s)
         pose, std = loc.estimate(state)
-        return state, pose, std
+        return moved, state, pose, std
 
     return step
 
 
+@functools.cache
+def _compiled(name):
+    """(localizer, batched init, batched step) of a method, shared by every test."""
+    loc = make_localizer(*SPECS[name], heading_bins=8)
+    init = jax.jit(jax.vmap(lambda k: loc.init(k, LocalizationParams())))
+    return loc, init, jax.jit(jax.vmap(_step_fn(loc)))
+
+
 @pytest.fixture(scope="module", params=list(SPECS))
 def method(request):
-    loc = make_localizer(*SPECS[request.param], heading_bins=8)
-    init = jax.jit(jax.vmap(lambda k: loc.init(k, LocalizationParams())))
-    return loc, init, jax.jit(jax.vmap(_step_fn(loc))), POS_TOL[request.param]
+    return *_compiled(request.param), POS_TOL[request.param]
 
 
 def _at(tree, t):
@@ -92,7 +105,7 @@ def test_global_localization_and_kidnap_recovery(method, runs):
     state = init(_keys(INIT))
     poses = []
     for t in range(STEPS):
-        state, pose, _ = step(state, runs.odometry[:, t], _at(runs.percepts, t), _keys(t))
+        _, state, pose, _ = step(state, runs.odometry[:, t], _at(runs.percepts, t), _keys(t))
         poses.append(np.asarray(pose))
     _unit_mass(loc, state)
     pos, head = sc.pose_errors(np.stack(poses, 1), runs.poses)
@@ -106,31 +119,31 @@ def test_nan_odometry_is_no_motion_with_more_noise(method, runs):
     loc, init, step, _ = method
     state = init(_keys(INIT))
     odo = runs.odometry[:, 0].at[1].set(jnp.nan).at[2, 2].set(jnp.inf)
-    state, pose, std = step(state, odo, _at(runs.percepts, 0), _keys(0))
+    _, state, pose, std = step(state, odo, _at(runs.percepts, 0), _keys(0))
     chex.assert_tree_all_finite((state, pose, std))
     _unit_mass(loc, state)
 
 
-def test_empty_observations_leave_the_belief_alone(method):
-    loc, init, _, _ = method
+def test_empty_observations_leave_the_belief_alone(method, runs):
+    """The sensor update with nothing seen returns the motion-updated state as it is."""
+    _, init, step, _ = method
     state = init(_keys(INIT))
     empty = jax.vmap(lambda _: empty_percepts())(jnp.arange(STEP_BATCH))
-    same = jax.jit(jax.vmap(loc.sensor_update))(state, empty, _keys(0))
-    chex.assert_trees_all_close(same, state, atol=1e-6)
+    moved, same, _, _ = step(state, runs.odometry[:, 0], empty, _keys(0))
+    chex.assert_trees_all_close(same, moved, atol=1e-6)
 
 
 def test_negative_belief_is_rejected_on_check_and_clipped_in_jit(runs):
     with pytest.raises(ValueError, match=r"LocalizationParams.belief = -0.5"):
         check_params(LocalizationParams(belief=-0.5))
-    loc = make_localizer(*SPECS["plpdl"])
-    update = jax.jit(jax.vmap(loc.sensor_update))
-    seen = _at(runs.percepts, 20)
+    loc, _, step = _compiled("plpdl")
     start = jax.vmap(lambda p: loc.init(None, LocalizationParams(), p))(runs.poses[:, 19])
     out = {}
     for b in (-0.5, 0.0):
         prm = LocalizationParams(belief=b, reset_spread_xy=9.0, reset_spread_theta=9.0)
         state = start.replace(params=jax.tree.map(lambda a: jnp.full(STEP_BATCH, a), prm))
-        out[b] = update(state, seen, _keys(0))
+        # belief enters only the sensor update; the motion before it is the same for both
+        out[b] = step(state, runs.odometry[:, 20], _at(runs.percepts, 20), _keys(0))[1]
     chex.assert_trees_all_close(out[-0.5].x, out[0.0].x, atol=1e-6)
 
 
@@ -146,6 +159,6 @@ def test_thousand_robots_jit_vmap_traced_once(spec, runs):
     odo = jnp.repeat(runs.odometry[:, 0], reps, axis=0)
     for t in range(2):
         seen = jax.tree.map(lambda a, t=t: jnp.repeat(a[:, t], reps, axis=0), runs.percepts)
-        state, pose, std = batched(state, odo, seen, _keys(t, n))
+        _, state, pose, std = batched(state, odo, seen, _keys(t, n))
     assert pose.shape == (n, 3) and std.shape == (n, 3)
     chex.assert_tree_all_finite((state, pose, std))

@@ -216,9 +216,14 @@ def test_heading_peak_crossing_pi_wraps():
     """A narrow heading peak at 3.0 moved by +0.5 rad lands at 3.5 - 2 pi, mass intact."""
     peak = pwl.sum_of_triangles(jnp.array([3.0]), jnp.array([0.2]), jnp.ones(1), CAP,
                                 circular=True)
-    moved, _ = pwl.convolve(peak, pwl.triangle(jnp.float32(0.5), jnp.float32(0.05), 3))
-    assert float(pwl.mean(moved)) == pytest.approx(3.5 - 2 * PI, abs=1e-3)
-    assert float(pwl.integrate(moved)) == pytest.approx(1.0, abs=MASS_TOL)
+    # through the batched programs that the grid tests compile: an eager convolution
+    # dispatches (and compiles) op by op, which takes longer than the whole file
+    peaks = jax.tree.map(lambda a: jnp.broadcast_to(a, (BATCH, *a.shape)), peak)
+    step = jax.vmap(lambda _: pwl.triangle(jnp.float32(0.5), jnp.float32(0.05), 3))(
+        jnp.arange(BATCH))
+    mass, mean, _, _ = _moments(_convolve(peaks, step)[0])
+    assert float(mean[0]) == pytest.approx(3.5 - 2 * PI, abs=1e-3)
+    assert float(mass[0]) == pytest.approx(1.0, abs=MASS_TOL)
     # the peak straddles +-pi at the start: both ends carry density
     assert float(pwl.evaluate(peak, jnp.float32(PI - 0.05))) > 0
     assert float(pwl.evaluate(peak, jnp.float32(-PI + 0.05))) > 0

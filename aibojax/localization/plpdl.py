@@ -102,10 +102,25 @@ def init(key: jax.Array, params: LocalizationParams, pose: jax.Array | None = No
                       jnp.float32(0.0))
 
 
+def _pair(a, b):
+    """Two pytrees of equal structure and shapes stacked on a new leading axis.
+
+    The x and y densities go through the same operations; vmapping over the pair puts
+    one copy of each operation in the program instead of two, which roughly halves
+    what XLA must compile for them (the step's compile time is mostly these ops).
+    """
+    return jax.tree.map(lambda u, v: jnp.stack([u, v]), a, b)
+
+
+def _unpair(t):
+    return jax.tree.map(lambda a: a[0], t), jax.tree.map(lambda a: a[1], t)
+
+
 def _clusters(state: PLPDLState):
     """Main-cluster (mass (3,), mean (3,), std (3,)) of the x, y and theta densities."""
-    parts = [pwl.main_cluster(d) for d in (state.x, state.y, state.theta)]
-    return tuple(jnp.stack(v) for v in zip(*parts, strict=True))
+    xy = jax.vmap(pwl.main_cluster)(_pair(state.x, state.y))
+    th = pwl.main_cluster(state.theta)
+    return tuple(jnp.append(a, b) for a, b in zip(xy, th, strict=True))
 
 
 def estimate(state: PLPDLState):
@@ -139,10 +154,11 @@ def motion_update(state: PLPDLState, odometry: jax.Array, key: jax.Array,
     def move(d, delta, sd):
         return pwl.convolve(d, pwl.triangle(delta, SQRT6 * sd, 3), cfg.prune_area, cfg.subdivide)
 
-    x, ex = move(state.x, dx, s_xy)
-    y, ey = move(state.y, dy, s_xy)
+    xy, e_xy = jax.vmap(move, in_axes=(0, 0, None))(_pair(state.x, state.y),
+                                                    jnp.stack([dx, dy]), s_xy)
+    x, y = _unpair(xy)
     th, et = move(state.theta, odo[2], sig[2])
-    return state.replace(x=x, y=y, theta=th, conv_error=ex + ey + et)
+    return state.replace(x=x, y=y, theta=th, conv_error=e_xy[0] + e_xy[1] + et)
 
 
 def _agreement(d: PWL, v: jax.Array) -> jax.Array:
@@ -243,13 +259,14 @@ def sensor_update(state: PLPDLState, percepts: Percepts, key: jax.Array,
         n = hyp.weight.shape[0]
         return jnp.concatenate([w_full, w[n:] * keep])
 
-    sx, has_x = _sensor_density(xs[0], xs[1], weights(xs[2]), cfg, False)
-    sy, has_y = _sensor_density(ys[0], ys[1], weights(ys[2]), cfg, False)
+    s_xy, has_xy = jax.vmap(lambda c, s, w: _sensor_density(c, s, w, cfg, False))(
+        jnp.stack([xs[0], ys[0]]), jnp.stack([xs[1], ys[1]]),
+        jnp.stack([weights(xs[2]), weights(ys[2])]))
     st, has_t = _sensor_density(ts[0], ts[1], weights(ts[2]), cfg, True)
+    x, y = _unpair(jax.vmap(lambda f, g, b: pwl.mixture(f, g, b, cfg.prune_area))(
+        _pair(state.x, state.y), s_xy, belief * has_xy))
     new = state.replace(
-        x=pwl.mixture(state.x, sx, belief * has_x, cfg.prune_area),
-        y=pwl.mixture(state.y, sy, belief * has_y, cfg.prune_area),
-        theta=pwl.mixture(state.theta, st, belief * has_t, cfg.prune_area),
+        x=x, y=y, theta=pwl.mixture(state.theta, st, belief * has_t, cfg.prune_area),
         mismatch=jnp.where(kidnapped, 0.0, mismatch))
     new = new.replace(request_sensing=_too_spread(new))
     # nothing seen: the state stays exactly as it was (not merely the same functions)

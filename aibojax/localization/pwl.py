@@ -213,14 +213,16 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
     local minima of (area, index) (never neighbours, so their areas add up) and are
     small enough: below ``threshold`` in the first ``PRUNE_ROUNDS`` rounds, then also
     among the smallest that must go to reach ``capacity`` in ``CAP_ROUNDS`` more.
-    Points still over capacity after that go by smallest area in one step. End points
-    are never removed; the count never grows. Fixed trip counts keep this cheap under
-    vmap. Returns a normalized PWL of the given capacity.
+    Points still over capacity after that go by smallest area in one last round. End
+    points are never removed; the count never grows. Fixed trip counts keep this cheap
+    under vmap, and every round is one loop body, so XLA compiles it once.
+    Returns a normalized PWL of the given capacity.
     """
     k = xs.shape[0]
     idx = jnp.arange(k)
     first = jnp.min(jnp.where(keep, idx, k))
     final = jnp.max(jnp.where(keep, idx, -1))
+    last_round = PRUNE_ROUNDS + CAP_ROUNDS
 
     def areas(mask):
         """Log triangle area of each kept interior point (inf elsewhere), neighbours."""
@@ -259,14 +261,13 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
         below_prev = (la < la[pi]) | ((la == la[pi]) & (idx < pi)) | (pi == idx)
         below_next = (la < la[ni]) | ((la == la[ni]) & (idx < ni)) | (ni == idx)
         cut = jnp.where(i >= PRUNE_ROUNDS, excess_cut(la, count), -jnp.inf)
-        small = (la < log_threshold) | (la <= cut)
-        drop = below_prev & below_next & jnp.isfinite(la) & small
+        # the last round enforces the cap alone, on every point at or below the cut
+        last = i == last_round
+        small = jnp.where(last, la <= cut, (la < log_threshold) | (la <= cut))
+        drop = ((below_prev & below_next) | last) & jnp.isfinite(la) & small
         return mask & ~drop, count - jnp.sum(drop)
 
-    mask, count = jax.lax.fori_loop(0, PRUNE_ROUNDS + CAP_ROUNDS, one_round,
-                                    (keep, jnp.sum(keep)))
-    la, _, _ = areas(mask)
-    mask = mask & ~(jnp.isfinite(la) & (la <= excess_cut(la, count)))
+    mask, _ = jax.lax.fori_loop(0, last_round + 1, one_round, (keep, jnp.sum(keep)))
     px, py, count = _pad_from_mask(xs, ys, mask, capacity)
     return normalize(PWL(px, py, count, circular))
 
