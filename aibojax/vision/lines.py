@@ -6,16 +6,17 @@
    least 6 of the 8 directions (so the horizon, a white wall over green, is no line).
 3. Seeds: the first candidate of each run along 6 columns (20 pixels apart) and 5 rows
    (19 apart) of the half-size image.
-4. Growth, seed by seed (``lax.scan``; pixels taken by one line are not taken again),
-   over the list of candidate pixels (the first ``max_candidates`` in raster order; a
-   frame has a few hundred at most):
+4. Growth, seed by seed (``lax.scan``; pixels taken by one line are not taken again,
+   and a seed already taken grows nothing), over the list of candidate pixels (the
+   first ``max_candidates`` in raster order; a frame has a few hundred at most):
    the region starts as the candidates within ``seed_radius`` of the seed, then for
-   ``grow_iters`` rounds takes the candidates of the seed's 8-connected candidate
-   component that lie near the region's running least-squares line (perpendicular
-   distance <= ``tol`` + 1.5 x the region's RMS residual) and within ``step`` pixels
-   beyond its current ends along the line. This is the seed's breadth-first search
-   with a bounded number of rounds of ``step`` pixels each: it follows the line and
-   stops at a break point where another line leaves it at an angle.
+   up to ``grow_iters`` rounds (fewer once it stops changing) takes the candidates of
+   the seed's 8-connected candidate component that lie near the region's running
+   least-squares line (perpendicular distance <= ``tol`` + 1.5 x the region's RMS
+   residual) and within ``step`` pixels beyond its current ends along the line. This
+   is the seed's breadth-first search with a bounded number of rounds of ``step``
+   pixels each: it follows the line and stops at a break point where another line
+   leaves it at an angle.
 5. Lines with at least ``min_pixels`` pixels are kept; near-collinear lines (angle <
    ``merge_angle``, each centre within ``merge_offset`` pixels of the other's line) are
    merged into the first of them.
