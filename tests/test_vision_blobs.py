@@ -121,7 +121,8 @@ def test_small_blobs_are_dropped():
     classes = np.full((20, 30), int(ColorClass.GREEN), np.int32)
     classes[2, 2] = int(ColorClass.ORANGE)  # one pixel: noise
     classes[10:16, 10:16] = int(ColorClass.ORANGE)
-    b, _, _ = blobs.form_blobs(jnp.asarray(classes))
+    # Jitted: op-by-op dispatch compiles each of the labelling loops' ops separately.
+    b, _, _ = jax.jit(blobs.form_blobs)(jnp.asarray(classes))
     orange = blobs.BLOB_CLASSES.index(ColorClass.ORANGE)
     assert np.asarray(b.valid[orange]).tolist()[:3] == [True, False, False]
     assert int(b.area[orange, 0]) == 36 and int(b.area[orange, 1]) == 1
