@@ -191,7 +191,10 @@ def blob_statistics(
     area = sums[:, 0]
     u0, v0, u1, v1, low_right, low_left = (maxes[:, i] for i in range(6))
     u0, v0 = -u0, -v0
-    root = jnp.nonzero(is_root, size=max_blobs, fill_value=0)[0].astype(jnp.int32)
+    # Slot s's root is where the non-decreasing rank first reaches s: a binary search
+    # per slot instead of ``jnp.nonzero``'s second scan and scatter over the image.
+    root = jnp.searchsorted(rank, jnp.arange(max_blobs, dtype=jnp.int32)).astype(jnp.int32)
+    root = jnp.where(root < n, root, 0)
     root_class = classes.reshape(-1)[root]
 
     def per_class(c):
