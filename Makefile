@@ -1,6 +1,6 @@
 # make demo  : create .venv, install, train the walk on the small CPU default -> out/walk/
 # make test  : create .venv if needed, run the CPU test suite
-# make bench : create .venv if needed, run the benchmarks -> out/bench/
+# make bench : create .venv if needed, run all benchmarks (CPU sizes) -> out/bench/
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -35,6 +35,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) eval/bench_physics.py --out out/bench/physics.json
 	$(PY) eval/bench_walk_learning.py --out out/bench/walk_learning.json
+	$(PY) eval/bench_vision.py --out out/bench/vision.json
+	$(PY) eval/bench_localization.py --out out/bench/localization.json
+	$(PY) eval/bench_match.py --out out/bench/match.json
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check aibojax train eval tests
