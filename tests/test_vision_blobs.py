@@ -44,7 +44,8 @@ def _random_classes(seed, shape=(48, 64), k=4):
 
 
 label_jit = jax.jit(
-    chex.assert_max_traces(blobs.label_components, n=2), static_argnames="connectivity"
+    chex.assert_max_traces(blobs.label_components, n=3),
+    static_argnames=("connectivity", "max_runs", "max_links"),
 )
 
 
@@ -52,10 +53,18 @@ label_jit = jax.jit(
 @pytest.mark.parametrize("seed", [0, 1])
 def test_labels_equal_scipy_on_random_images(seed, connectivity):
     classes, mask = _random_classes(seed)
-    labels, converged, _ = label_jit(classes, mask, connectivity=connectivity)
+    # Noise has thousands of runs: capacities for the whole image.
+    full = dict(max_runs=classes.size, max_links=3 * classes.size)
+    labels, converged, _ = label_jit(classes, mask, connectivity=connectivity, **full)
     assert bool(converged)
     ref = _scipy_labels(classes, mask, connectivity)
     _assert_same_partition(np.asarray(labels), ref, mask)
+
+
+def test_run_capacity_overflow_reports_non_convergence():
+    classes, mask = _random_classes(0)
+    _, converged, _ = label_jit(classes, mask, connectivity=4, max_runs=64, max_links=64)
+    assert not bool(converged)
 
 
 def test_spiral_needs_many_rounds_and_reports_non_convergence():

@@ -4,16 +4,29 @@ statistics, with fixed capacity per class.
 Connectivity: 4-connected by default (a pixel joins its left, right, upper and lower
 neighbours of the same class; ``scipy.ndimage.label``'s default), or 8-connected.
 
-Labelling works on horizontal runs (maximal same-class row segments), then merges runs
-of neighbouring rows by parent pointers, like a parallel union-find (Shiloach-Vishkin
-hooking): every pixel starts pointing at the first pixel of its run. Each round, for
-every link between two rows, the root with the larger index is hooked onto the smaller
-root (a scatter-min), then pointers jump until every pixel points at a root. A convex
-blob is done in one round; each further round is needed only where a component's runs
-meet from two sides (a U, a spiral). It stops when every link joins pixels with the same
-root, or after ``max_iters`` rounds (``converged`` says which). A component's label is
-the flat index (row * W + column) of its first pixel in raster order: pointers only ever
-decrease and stay within the component, so the fixed point is the component's minimum.
+Labelling works on horizontal runs (maximal same-class row segments) compacted into a
+list of at most ``max_runs`` runs in raster order, and on the links between runs of
+neighbouring rows compacted into a list of at most ``max_links`` (only the leftmost
+vertical link between the same two runs is kept). Compaction is a cumulative sum over
+the image and a binary search per list entry, so the merging rounds touch a few hundred
+runs and links per frame, not every pixel. Runs are merged like a parallel union-find
+(Shiloach-Vishkin hooking): every run starts as its own root; each round, for every
+link, the root with the larger index is hooked onto the smaller root (a scatter-min),
+then pointers jump until every run points at a root. A convex blob is done in one round;
+each further round is needed only where a component's runs meet from two sides (a U, a
+spiral). It stops when every link joins runs with the same root, or after ``max_iters``
+rounds. Roots only ever decrease and stay within the component, so a component's root is
+its first run in raster order, and its label is the flat index (row * W + column) of
+that run's first pixel: the component's first pixel in raster order.
+
+Overflow (static capacities): runs past the first ``max_runs`` of a frame are left
+unlabelled (label H * W, as outside the mask) and their links dropped; links past the
+first ``max_links`` are dropped, which can split a component. Either way ``converged``
+is false. Both capacities are capped at what the image can hold, so small images never
+overflow. 64 rendered 160 x 208 frames have at most 160 runs (mean 38); noise has thousands.
+
+Blob statistics are segment reductions over the runs (a run contributes its length,
+column sum, extent and lowest pixels in closed form), not over the pixels.
 """
 
 from __future__ import annotations
@@ -42,20 +55,6 @@ def _shift(a: jnp.ndarray, dv: int, du: int, fill) -> jnp.ndarray:
     return padded[1 + dv : 1 + dv + h, 1 + du : 1 + du + w]
 
 
-def _compress(parent: jnp.ndarray, flat_parent: jnp.ndarray) -> jnp.ndarray:
-    """Jump (H, W) pointers into the (H * W + 1,) table ``flat_parent`` until each names
-    a root (a pixel pointing at itself; H * W is the outside-the-mask sentinel)."""
-
-    def cond(state):
-        return jnp.any(state[0] != state[1])
-
-    def body(state):
-        p, _ = state
-        return flat_parent[p], p
-
-    return jax.lax.while_loop(cond, body, (flat_parent[parent], parent))[0]
-
-
 def _row_cummax(a: jnp.ndarray) -> jnp.ndarray:
     """Running maximum along each row of a (H, W) array, by log2(W) shifted maxima:
     dense slices, several times faster on CPU than ``lax.cummax``'s scan lowering."""
@@ -67,8 +66,143 @@ def _row_cummax(a: jnp.ndarray) -> jnp.ndarray:
     return a
 
 
+def _flat_cumsum(marker: jnp.ndarray) -> jnp.ndarray:
+    """Inclusive cumulative count of a bool array in raster order, flattened."""
+    return jnp.cumsum(marker.reshape(-1), dtype=jnp.int32)
+
+
+def _compact(cs: jnp.ndarray, capacity: int) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """Flat indices of the first ``capacity`` true entries of a marker, given its
+    inclusive cumulative count ``cs`` (``_flat_cumsum``).
+
+    Returns (index (capacity,) int32, 0 past the count; valid (capacity,) bool; count ()
+    int32, the number of true entries, which may exceed ``capacity``). A binary search
+    per entry on the cumulative count: cheaper on CPU than a scatter over the image.
+    """
+    k = jnp.arange(capacity, dtype=jnp.int32)
+    idx = jnp.searchsorted(cs, k + 1, side="left").astype(jnp.int32)
+    valid = k < cs[-1]
+    return jnp.where(valid, idx, 0), valid, cs[-1]
+
+
+@struct.dataclass
+class Runs:
+    """Horizontal runs of a frame in raster order, ``max_runs`` slots.
+
+    start: flat index of the first pixel; end_u: last column (inclusive); root: index of
+    the component's first run (its own index for a root); valid: a real run; cls: class;
+    run_id: (H, W) int32 index of each pixel's run (garbage outside the mask).
+    """
+
+    start: jnp.ndarray
+    end_u: jnp.ndarray
+    root: jnp.ndarray
+    valid: jnp.ndarray
+    run_id: jnp.ndarray
+
+
+def label_runs(
+    classes: jnp.ndarray,
+    mask: jnp.ndarray,
+    connectivity: int = 4,
+    max_iters: int = 256,
+    max_runs: int = 1024,
+    max_links: int = 1024,
+) -> tuple[Runs, jnp.ndarray, jnp.ndarray]:
+    """Components of same-class pixels within ``mask``, as merged runs (see module doc).
+
+    Returns (runs, converged () bool, rounds () int32).
+    """
+    if connectivity not in (4, 8):
+        raise ValueError(f"connectivity must be 4 or 8, got {connectivity}")
+    h, w = classes.shape
+    n = h * w
+    max_runs = min(max_runs, n)
+
+    def link(dv, du):
+        return mask & _shift(mask, dv, du, False) & (classes == _shift(classes, dv, du, -1))
+
+    left = link(0, -1)
+    right = _shift(left, 0, 1, False)
+    cols = jnp.broadcast_to(jnp.arange(w, dtype=jnp.int32), (h, w))
+    # The last column of a pixel's run: the earliest run end at or right of it.
+    end_u = w - 1 - _row_cummax(jnp.where(right, 0, w - 1 - cols)[:, ::-1])[:, ::-1]
+    is_start = mask & ~left
+    cs_start = _flat_cumsum(is_start)
+    start, valid, n_runs = _compact(cs_start, max_runs)
+    run_id = (cs_start - 1).reshape(h, w)
+    run_end = end_u.reshape(-1)[start]
+
+    up = link(-1, 0)
+    # Of the vertical links between the same two runs only the leftmost is needed: the
+    # rest hook the same roots.
+    up &= ~(_shift(up, 0, -1, False) & left & _shift(left, -1, 0, False))
+    dirs = [(-1, 0)]
+    markers = [up]
+    if connectivity == 8:
+        dirs += [(-1, -1), (-1, 1)]
+        markers += [link(-1, -1), link(-1, 1)]
+    n_dirs = len(dirs)
+    max_links = min(max_links, n_dirs * n)
+    pos, lvalid, n_links = _compact(_flat_cumsum(jnp.concatenate(markers)), max_links)
+    offset = jnp.asarray([dv * w + du for dv, du in dirs], jnp.int32)
+    p = pos % n
+    q = jnp.clip(p + offset[pos // n], 0, n - 1)
+    rid = run_id.reshape(-1)
+    a, b = rid[p], rid[q]
+    # Links touching runs past the capacity are dropped (index max_runs: the sentinel).
+    lvalid &= (a < max_runs) & (b < max_runs)
+    a = jnp.where(lvalid, a, max_runs)
+    b = jnp.where(lvalid, b, max_runs)
+    overflow = (n_runs > max_runs) | (n_links > max_links)
+
+    def compress(parent):
+        def body(state):
+            par, _ = state
+            nxt = par[par]
+            return nxt, jnp.any(nxt != par)
+
+        return jax.lax.while_loop(lambda s: s[1], body, (parent, jnp.array(True)))[0]
+
+    def consistent(parent):
+        return ~jnp.any(parent[a] != parent[b])
+
+    def step(state):
+        parent, _, it = state
+        ra, rb = parent[a], parent[b]
+        hi = jnp.where(lvalid, jnp.maximum(ra, rb), max_runs + 1)
+        parent = parent.at[hi].min(jnp.minimum(ra, rb), mode="drop")
+        parent = compress(parent)
+        return parent, consistent(parent), it + 1
+
+    def cond(state):
+        return ~state[1] & (state[2] < max_iters)
+
+    init = jnp.arange(max_runs + 1, dtype=jnp.int32)
+    state = (init, consistent(init), jnp.int32(0))
+    parent, converged, rounds = jax.lax.while_loop(cond, step, state)
+    runs = Runs(start=start, end_u=run_end, root=parent[:max_runs], valid=valid, run_id=run_id)
+    return runs, converged & ~overflow, rounds
+
+
+def run_labels(runs: Runs, mask: jnp.ndarray) -> jnp.ndarray:
+    """(H, W) int32 pixel labels of labelled runs: H * W outside the mask or past the run
+    capacity, else the flat index of the component's first pixel."""
+    h, w = mask.shape
+    n = h * w
+    max_runs = runs.start.shape[0]
+    table = jnp.concatenate([runs.start[runs.root], jnp.array([n], jnp.int32)])
+    rid = jnp.where(mask & (runs.run_id < max_runs), runs.run_id, max_runs)
+    return table[rid]
+
+
 def label_components(
-    classes: jnp.ndarray, mask: jnp.ndarray, connectivity: int = 4, max_iters: int = 256
+    classes: jnp.ndarray,
+    mask: jnp.ndarray,
+    connectivity: int = 4,
+    max_iters: int = 256,
+    max_runs: int = 1024,
+    max_links: int = 1024,
 ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
     """Connected components of same-class pixels within ``mask``.
 
@@ -77,51 +211,14 @@ def label_components(
       mask: (H, W) bool, pixels to label.
       connectivity: 4 or 8 (static).
       max_iters: most hooking rounds (static).
+      max_runs, max_links: static capacities (see the module doc for overflow).
     Returns:
       labels (H, W) int32 (H * W outside the mask), converged () bool, rounds () int32.
     """
-    if connectivity not in (4, 8):
-        raise ValueError(f"connectivity must be 4 or 8, got {connectivity}")
-    h, w = classes.shape
-    n = h * w
-
-    def link(dv, du):
-        return mask & _shift(mask, dv, du, False) & (classes == _shift(classes, dv, du, -1))
-
-    left = link(0, -1)
-    # The latest run start at or left of a pixel (columns are >= 0) is its run's start.
-    cols = jnp.broadcast_to(jnp.arange(w, dtype=jnp.int32), (h, w))
-    rows = jnp.arange(h, dtype=jnp.int32)[:, None] * w
-    start = _row_cummax(jnp.where(left, 0, cols))
-    init = jnp.where(mask, rows + start, n)
-    up = link(-1, 0)
-    # Of the vertical links between the same two runs only the leftmost is needed: the
-    # rest hook the same roots and would only collide in the scatter.
-    up &= ~(_shift(up, 0, -1, False) & left & _shift(left, -1, 0, False))
-    links = [((-1, 0), up)]
-    if connectivity == 8:
-        links += [((-1, -1), link(-1, -1)), ((-1, 1), link(-1, 1))]
-
-    def consistent(lab):
-        return ~jnp.any(jnp.stack([s & (lab != _shift(lab, dv, du, n)) for (dv, du), s in links]))
-
-    def step(state):
-        lab, _, it = state
-        flat = jnp.concatenate([lab.reshape(-1), jnp.array([n], jnp.int32)])
-        for (dv, du), s in links:
-            other = _shift(lab, dv, du, n)
-            # Index n + 1 lies past the table: pixels without this link update nothing.
-            hi = jnp.where(s, jnp.maximum(lab, other), n + 1)
-            flat = flat.at[hi.reshape(-1)].min(jnp.minimum(lab, other).reshape(-1), mode="drop")
-        lab = _compress(lab, flat)
-        return lab, consistent(lab), it + 1
-
-    def cond(state):
-        return ~state[1] & (state[2] < max_iters)
-
-    state = (init, consistent(init), jnp.int32(0))
-    lab, converged, rounds = jax.lax.while_loop(cond, step, state)
-    return lab, converged, rounds
+    runs, converged, rounds = label_runs(
+        classes, mask, connectivity, max_iters, max_runs, max_links
+    )
+    return run_labels(runs, mask), converged, rounds
 
 
 @struct.dataclass
@@ -162,39 +259,42 @@ def top_k_small(score: jnp.ndarray, k: int) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 def blob_statistics(
     classes: jnp.ndarray,
-    labels: jnp.ndarray,
+    runs: Runs,
     capacity: int = 8,
     min_area: int = 4,
     min_density: float = 0.2,
     blob_classes=BLOB_CLASSES,
-    max_blobs: int = 1024,
+    max_blobs: int = 256,
 ) -> Blobs:
     """Statistics of the ``capacity`` largest blobs of each class (see ``Blobs``).
 
-    Components are first given slots in raster order of their first pixel; the
-    statistics are segment reductions over those ``max_blobs`` slots (components past
-    the first ``max_blobs`` of a frame, all noise in practice, are left out).
+    Components are first given slots in raster order of their first run; the statistics
+    are segment reductions of per-run terms over those ``max_blobs`` slots (components
+    past the first ``max_blobs`` of a frame, all noise in practice, are left out).
     """
     h, w = classes.shape
-    n = h * w
-    lab = labels.reshape(-1)
-    flat = jnp.arange(n, dtype=jnp.int32)
-    v, u = jnp.divmod(flat, w)
-    is_root = lab == flat
+    max_runs = runs.start.shape[0]
+    max_blobs = min(max_blobs, max_runs)
+    r = jnp.arange(max_runs, dtype=jnp.int32)
+    is_root = runs.valid & (runs.root == r)
     rank = jnp.cumsum(is_root, dtype=jnp.int32) - 1
-    slot = jnp.where(lab < n, rank[jnp.minimum(lab, n - 1)], max_blobs)
+    slot = jnp.where(runs.valid, rank[runs.root], max_blobs)
     slot = jnp.minimum(slot, max_blobs)
+    v, u = jnp.divmod(runs.start, w)
+    e = runs.end_u
+    length = e - u + 1
     seg = dict(segment_ids=slot, num_segments=max_blobs + 1)
-    sums = jax.ops.segment_sum(jnp.stack([jnp.ones_like(u), u, v], -1), **seg)[:max_blobs]
-    key = jnp.stack([-u, -v, u, v, v * w + u, v * w + (w - 1 - u)], -1)
+    # Column sum of a run: length * (first + last) / 2, an integer.
+    terms = jnp.stack([length, length * (u + e) // 2, length * v], -1)
+    sums = jax.ops.segment_sum(terms, **seg)[:max_blobs]
+    key = jnp.stack([-u, -v, e, v, v * w + e, v * w + (w - 1 - u)], -1)
     maxes = jax.ops.segment_max(key, **seg)[:max_blobs]
     area = sums[:, 0]
     u0, v0, u1, v1, low_right, low_left = (maxes[:, i] for i in range(6))
     u0, v0 = -u0, -v0
-    # Slot s's root is where the non-decreasing rank first reaches s: a binary search
-    # per slot instead of ``jnp.nonzero``'s second scan and scatter over the image.
-    root = jnp.searchsorted(rank, jnp.arange(max_blobs, dtype=jnp.int32)).astype(jnp.int32)
-    root = jnp.where(root < n, root, 0)
+    # Slot s's root run is where the non-decreasing rank first reaches s.
+    root_run = jnp.searchsorted(rank, jnp.arange(max_blobs, dtype=jnp.int32)).astype(jnp.int32)
+    root = runs.start[jnp.minimum(root_run, max_runs - 1)]
     root_class = classes.reshape(-1)[root]
 
     def per_class(c):
@@ -226,11 +326,14 @@ def form_blobs(
     min_area: int = 4,
     min_density: float = 0.2,
     max_iters: int = 256,
+    max_runs: int = 1024,
+    max_links: int = 1024,
 ) -> tuple[Blobs, jnp.ndarray, jnp.ndarray]:
     """Label the object-class pixels of a (H, W) class image and collect blob statistics.
 
     Returns (blobs, labels (H, W) int32, converged () bool).
     """
     mask = jnp.isin(classes, jnp.asarray([int(c) for c in BLOB_CLASSES]))
-    labels, converged, _ = label_components(classes, mask, 4, max_iters)
-    return blob_statistics(classes, labels, capacity, min_area, min_density), labels, converged
+    runs, converged, _ = label_runs(classes, mask, 4, max_iters, max_runs, max_links)
+    b = blob_statistics(classes, runs, capacity, min_area, min_density)
+    return b, run_labels(runs, mask), converged
