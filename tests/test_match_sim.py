@@ -47,6 +47,8 @@ SCRIPTS = {  # match index: (ball_xy, ball_vel, half)
     6: ([2.0, -0.1], [3.0, 0.0], 1),  # into the +x goal in the second half
     7: ([0.0, 1.0], [0.3, 3.0], 0),  # over the side line
 }
+SHOT_XY, SHOT_VEL = [1.2, 0.2], [1.8, 0.0]  # reaches the goal line after about 1 s
+NUM_MATCHES = 3 + len(SCRIPTS) + 2
 
 
 @pytest.fixture(scope="module")
@@ -55,14 +57,19 @@ def outcome(sim, run):
     all_off = np.ones(8, bool)
     goalie_off = np.zeros(8, bool)
     goalie_off[0] = True
+    goalie1 = np.zeros(8, bool)
+    goalie1[4] = True  # team 1's goalie, defending +x in the first half
     params = [
         sim.params(fuzzy, defence, seed=0, **CLEAN),  # 0: play, perfect channel
         sim.params(fuzzy, defence, seed=1, robot_off=goalie_off, **CLEAN),  # 1: goalie off
         sim.params(fuzzy, defence, seed=2),  # 2: play, lossy channel
-    ] + [sim.params(fuzzy, defence, robot_off=all_off)] * len(SCRIPTS)
+    ] + [sim.params(fuzzy, defence, robot_off=all_off)] * len(SCRIPTS) + [
+        sim.params(fuzzy, defence, robot_off=~goalie1, **CLEAN),  # 8: goalie vs a shot
+        sim.params(fuzzy, defence, robot_off=all_off),  # 9: the same shot, nobody there
+    ]
     params = jax.tree.map(lambda *x: jnp.stack(x), *params)
     init = jax.jit(jax.vmap(sim.init))
-    states = init(jax.random.split(jax.random.key(7), 8), params)
+    states = init(jax.random.split(jax.random.key(7), NUM_MATCHES), params)
     # Scripted matches: every robot parked on a side line, out of the ball's way.
     idx = np.array(list(SCRIPTS))
     parked = np.stack([np.linspace(-2.0, 2.0, 8), np.full(8, -1.75), np.zeros(8)], axis=1)
@@ -74,6 +81,15 @@ def outcome(sim, run):
         half=states.half.at[idx].set(half),
         tick=states.tick.at[idx].set(half * sim.half_ticks),
     )
+    # Matches 8 and 9: a slow straight shot at the +x goal, 0.2 m off its centre line (a
+    # standing goalie's body, 0.13 m, would miss it); in 8 only the goalie plays, at its
+    # kick-off place, in 9 nobody does.
+    shot = np.array([8, 9])
+    poses = states.poses.at[9].set(parked)
+    poses = poses.at[8].set(np.where(np.arange(8)[:, None] == 4, poses[8], parked))
+    states = states.replace(
+        poses=poses, ball_xy=states.ball_xy.at[shot].set([SHOT_XY] * 2),
+        ball_vel=states.ball_vel.at[shot].set([SHOT_VEL] * 2))
     final, trace = run(states, params)
     return dict(states=states, params=params, final=final, trace=trace, init=init)
 
@@ -98,6 +114,19 @@ def test_scripted_goals_are_counted_for_the_right_team(outcome):
     x_out = 0.3 * 0.1 * 3  # roughly where it crossed; the replacement is 1 m behind
     assert ball[7, 10, 0] < x_out - 0.5
     assert abs(ball[7, 10, 1]) == pytest.approx(F.width / 2 - referee.OUT_MARGIN)
+
+
+def test_goalie_blocks_a_slow_straight_shot(outcome):
+    score = np.asarray(outcome["final"].stats.score)
+    ball = np.asarray(outcome["trace"].ball_xy)
+    # Unguarded, the shot goes in; the goalie's block stops it in front of the line and
+    # the ball comes back off its body.
+    np.testing.assert_array_equal(score[9], [1, 0])
+    np.testing.assert_array_equal(score[8], [0, 0])
+    assert ball[8, :, 0].max() < F.length / 2
+    assert ball[8, -1, 0] < ball[8, :, 0].max() - 0.05
+    poses = np.asarray(outcome["trace"].poses)
+    assert np.linalg.norm(ball[8, :, :] - poses[8, :, 4, :2], axis=-1).min() < 0.35
 
 
 def test_ball_never_leaves_field_plus_goals(outcome):
@@ -129,7 +158,7 @@ def test_match_is_deterministic_given_its_key(sim, run, outcome):
     chex.assert_trees_all_equal(trace, outcome["trace"])
     chex.assert_trees_all_equal(final.stats, outcome["final"].stats)
     # Another key gives another match (same compiled program: no retrace).
-    other = outcome["init"](jax.random.split(jax.random.key(99), 8), outcome["params"])
+    other = outcome["init"](jax.random.split(jax.random.key(99), NUM_MATCHES), outcome["params"])
     _, trace2 = run(other, outcome["params"])
     assert not np.array_equal(np.asarray(trace2.poses[0]), np.asarray(trace.poses[0]))
 

@@ -100,6 +100,7 @@ class MatchState:
     half: jnp.ndarray  # () int32, 0 or 1
     poses: jnp.ndarray  # (8, 3) true poses
     busy: jnp.ndarray  # (8,) s left of the running blocking skill
+    skill: jnp.ndarray  # (8,) int32 the running skill (index into KICKS) or NO_KICK
     pan: jnp.ndarray  # (8,) head pan, rad
     ball_xy: jnp.ndarray  # (2,)
     ball_vel: jnp.ndarray  # (2,)
@@ -194,6 +195,7 @@ class MatchSimulator:
         zeros2 = jnp.zeros(2, jnp.int32)
         return MatchState(
             tick=jnp.int32(0), half=jnp.int32(0), poses=poses, busy=jnp.zeros(N),
+            skill=jnp.full(N, bh.NO_KICK, jnp.int32),
             pan=jnp.zeros(N), ball_xy=jnp.zeros(2), ball_vel=jnp.zeros(2),
             last_touch=jnp.int32(0), wm=wm, loc=loc, links=_stack(linklib.init_links()),
             channel=chlib.init_channel(params.channel, msgs), pending=msgs,
@@ -269,19 +271,30 @@ class MatchSimulator:
         pan = jnp.where(free, jnp.clip(cmd.head_pan, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT),
                         state.pan)
         ball_dist = jnp.linalg.norm(state.poses[:, :2] - state.ball_xy, axis=-1)
-        kicked, kk = rb.first_true(kicking & in_chin, ball_dist)
+        kicked, kk = rb.first_true(kicking & in_chin & (cmd.kick != bh.BLOCK), ball_dist)
         held, hk = rb.first_true(dribbling, ball_dist)
-        held = held & ~kicked
+        # Contest: an opponent at the ball takes it off the dribbler's chin.
+        contested = jnp.any((team != team[hk]) & on & (ball_dist < rb.CONTEST_REACH))
+        held = held & ~kicked & ~contested
         ball_xy, ball_vel = self._kick(kick_n, state, poses, cmd, kicked, kk, kick_id)
         ball_xy = jnp.where(held, rb.chin_point(poses[hk]), ball_xy)
         ball_vel = jnp.where(held, v_field[hk], ball_vel)
         bc = cfg.ball
-        ball_xy, ball_vel = balllib.ball_step(ball_xy, ball_vel, cfg.dt, field, bc.decel,
-                                              bc.restitution, bc.post_radius, bc.substeps)
-        pushed_xy, pushed_vel, toucher = rb.push_ball(
-            ball_xy, ball_vel, poses, v_field, field.ball_radius, bc.robot_restitution)
-        ball_xy = jnp.where(held, ball_xy, pushed_xy)
-        ball_vel = jnp.where(held, ball_vel, pushed_vel)
+        skill = jnp.where(kicking, kick_id, jnp.where(busy > 0, state.skill, bh.NO_KICK))
+        span = jnp.where(skill == bh.BLOCK, rb.BLOCK_HALF_SPAN, 0.0)
+        # The ball rolls and bounces in substeps, and off the robots' bodies in each one
+        # (a 3 m/s shot moves 0.3 m a tick, more than a body is wide).
+        toucher = jnp.int32(-1)
+        h = cfg.dt / bc.substeps
+        for _ in range(bc.substeps):
+            ball_xy, ball_vel = balllib.ball_step(ball_xy, ball_vel, h, field, bc.decel,
+                                                  bc.restitution, bc.post_radius, 1)
+            pushed_xy, pushed_vel, touch = rb.push_ball(
+                ball_xy, ball_vel, poses, v_field, field.ball_radius, bc.robot_restitution,
+                span)
+            ball_xy = jnp.where(held, ball_xy, pushed_xy)
+            ball_vel = jnp.where(held, ball_vel, pushed_vel)
+            toucher = jnp.where(touch >= 0, touch, toucher)
         last_touch = jnp.select([kicked, held, toucher >= 0],
                                 [team[kk], team[hk], team[jnp.maximum(toucher, 0)]],
                                 state.last_touch)
@@ -303,6 +316,7 @@ class MatchSimulator:
         ball_xy = jnp.where(restart, 0.0, ball_xy)
         ball_vel = jnp.where(restart, 0.0, ball_vel)
         busy = jnp.where(restart, 0.0, busy)
+        skill = jnp.where(restart, bh.NO_KICK, skill)
 
         s = state.stats
         holder_team = jax.nn.one_hot(team[hk], 2, dtype=jnp.int32) * held
@@ -313,7 +327,7 @@ class MatchSimulator:
             dead_link_ticks=s.dead_link_ticks + jnp.sum(jnp.any(links.dead, axis=1) & on),
         )
         return MatchState(
-            tick=tick, half=half, poses=poses, busy=busy, pan=pan, ball_xy=ball_xy,
+            tick=tick, half=half, poses=poses, busy=busy, skill=skill, pan=pan, ball_xy=ball_xy,
             ball_vel=ball_vel, last_touch=last_touch, wm=wm, loc=loc, links=links,
             channel=channel, pending=pending, pending_delivered=delivered, stats=stats,
             key=keys[3],

@@ -24,6 +24,12 @@ CHIN_OFFSET = 0.13  # m, ball centre ahead of the robot centre when held
 # The body the ball bounces off is narrower than the robot-robot collision disc, so a
 # ball under the chin does not touch it.
 BALL_CONTACT_RADIUS = 0.085  # m
+# A blocking goalie drops with its front legs spread sideways: its body becomes a bar
+# across its heading (a capsule of this half-length about its centre, of the body's
+# radius), about 0.5 m wide.
+BLOCK_HALF_SPAN = 0.17  # m
+# A dribbler keeps the ball only while no opponent is this close to the ball (contest).
+CONTEST_REACH = 0.2  # m
 # Walk-table entries that set a speed limit: within this angle of the axis (rad), and
 # falling in at most this fraction of worlds (a walk that falls is not one to plan with).
 WALK_AXIS_TOLERANCE = float(np.deg2rad(15.0))
@@ -168,11 +174,18 @@ def first_true(mask: jnp.ndarray, priority: jnp.ndarray) -> tuple[jnp.ndarray, j
 
 
 def push_ball(ball_xy: jnp.ndarray, ball_vel: jnp.ndarray, poses: jnp.ndarray,
-              robot_vel: jnp.ndarray, ball_radius: float, restitution: float
-              ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
-    """The nearest robot overlapping the ball pushes it out of its disc and the ball
-    bounces off it. Returns (ball_xy, ball_vel, toucher index or -1)."""
-    d = ball_xy - poses[:, :2]
+              robot_vel: jnp.ndarray, ball_radius: float, restitution: float,
+              half_span=0.0) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    """The nearest robot overlapping the ball pushes it out of its body and the ball
+    bounces off it. A body is a disc of ``BALL_CONTACT_RADIUS``, stretched into a capsule
+    across the robot's heading by ``half_span`` () or (8,) m (a blocking goalie).
+    Returns (ball_xy, ball_vel, toucher index or -1)."""
+    across = jnp.stack([-jnp.sin(poses[:, 2]), jnp.cos(poses[:, 2])], axis=-1)
+    rel = ball_xy - poses[:, :2]
+    span = jnp.broadcast_to(jnp.asarray(half_span, jnp.float32), poses.shape[:1])
+    along = jnp.clip(jnp.sum(rel * across, axis=-1), -span, span)
+    nearest = poses[:, :2] + along[:, None] * across  # closest point of each body's axis
+    d = ball_xy - nearest
     dist = jnp.linalg.norm(d, axis=-1)
     reach = BALL_CONTACT_RADIUS + ball_radius
     hit, k = first_true(dist < reach, dist)
@@ -180,5 +193,5 @@ def push_ball(ball_xy: jnp.ndarray, ball_vel: jnp.ndarray, poses: jnp.ndarray,
     rel_v = ball_vel - robot_vel[k]
     vn = jnp.dot(rel_v, n)
     new_vel = jnp.where(vn < 0, ball_vel - (1 + restitution) * vn * n, ball_vel)
-    return (jnp.where(hit, poses[k, :2] + n * reach, ball_xy), jnp.where(hit, new_vel, ball_vel),
-            jnp.where(hit, k, -1).astype(jnp.int32))
+    return (jnp.where(hit, nearest[k] + n * reach, ball_xy),
+            jnp.where(hit, new_vel, ball_vel), jnp.where(hit, k, -1).astype(jnp.int32))

@@ -30,9 +30,12 @@ KICKS = (
     ("right", 2.2, -jnp.pi / 4, 1.2),
     ("head", 1.6, jnp.pi / 2, 0.6),
     ("chest", 2.0, 0.0, 0.8),
+    # The goalie's block: it drops with its legs spread, its body a wide obstacle the
+    # ball bounces off (``aibojax.sim.robots.BLOCK_CONTACT_RADIUS``); no ball speed.
+    ("block", 0.0, 0.0, 0.6),
 )
 KICK_NAMES = tuple(k[0] for k in KICKS)
-STRAIGHT, LEFT, RIGHT, HEAD, CHEST = range(len(KICKS))
+STRAIGHT, LEFT, RIGHT, HEAD, CHEST, BLOCK = range(len(KICKS))
 NO_KICK = -1
 KICK_SPEED = jnp.asarray([k[1] for k in KICKS], jnp.float32)
 KICK_ANGLE = jnp.asarray([k[2] for k in KICKS], jnp.float32)
@@ -168,12 +171,52 @@ def mate_indices(player_index: jnp.ndarray) -> jnp.ndarray:
     return jnp.where(k >= player_index, k + 1, k).astype(jnp.int32)
 
 
+GOALIE_ARC_RADIUS = 0.35  # m from the goal centre, inside the penalty area
+BLOCK_RANGE = 1.2  # m, ball distance within which the goalie blocks a ball coming at goal
+BLOCK_TIME = 0.8  # s, ... and which reaches the goal line within this time
+DEFENDER_LANE_DEPTH = 1.1  # m from the own goal centre along the ball-goal line
+CONTEST_RANGE = 0.35  # m, field players this close to the ball contest it
+
+
 def goalie_target(ball_team_xy: jnp.ndarray, half_length: float, goal_width: float
                   ) -> jnp.ndarray:
-    """(2,) team-frame goalie position: on the goal's centre line, shadowing the ball."""
-    x = -half_length + 0.25
-    y = jnp.clip(0.5 * ball_team_xy[1], -0.4 * goal_width, 0.4 * goal_width)
-    return jnp.stack([x, y])
+    """(2,) team-frame goalie position: on an arc of ``GOALIE_ARC_RADIUS`` about the own
+    goal centre, on the line from the goal centre to the ball (seed 7.4: between ball and
+    goal), kept in front of the goal line and inside the goal's width."""
+    centre = jnp.stack([jnp.float32(-half_length), jnp.float32(0.0)])
+    d = ball_team_xy - centre
+    u = d / jnp.maximum(jnp.linalg.norm(d), 1e-6)
+    # A ball behind the goal line still puts the goalie in front of the goal.
+    u = jnp.stack([jnp.maximum(u[0], 0.25), u[1]])
+    u = u / jnp.linalg.norm(u)
+    p = centre + GOALIE_ARC_RADIUS * u
+    return jnp.stack([p[0], jnp.clip(p[1], -0.45 * goal_width, 0.45 * goal_width)])
+
+
+def lane_target(ball_team_xy: jnp.ndarray, half_length: float, offset: jnp.ndarray
+                ) -> jnp.ndarray:
+    """(2,) team-frame place of a defender marking the ball-side lane: on the line from
+    the own goal centre to the ball, ``DEFENDER_LANE_DEPTH`` from the goal (at most 60%
+    of the way to the ball), shifted ``offset`` metres across the line (+ = left)."""
+    centre = jnp.stack([jnp.float32(-half_length), jnp.float32(0.0)])
+    d = ball_team_xy - centre
+    dist = jnp.maximum(jnp.linalg.norm(d), 1e-6)
+    u = d / dist
+    depth = jnp.minimum(DEFENDER_LANE_DEPTH, 0.6 * dist)
+    perp = jnp.stack([-u[1], u[0]])
+    return centre + depth * u + offset * perp
+
+
+def ball_coming_at_goal(ball_team_xy: jnp.ndarray, ball_team_vel: jnp.ndarray,
+                        half_length: float, goal_width: float) -> jnp.ndarray:
+    """() bool: the ball rolls toward the own goal line (team frame, -x) faster than 0.5
+    m/s, reaches it within ``BLOCK_TIME`` and its straight path crosses it within the
+    goal mouth plus a margin."""
+    vx = ball_team_vel[0]
+    toward = (vx < -0.5) & (ball_team_xy[0] > -half_length)
+    t = (ball_team_xy[0] + half_length) / jnp.maximum(-vx, 1e-6)
+    y_at_line = ball_team_xy[1] + t * ball_team_vel[1]
+    return toward & (t < BLOCK_TIME) & (jnp.abs(y_at_line) < goal_width / 2 + 0.15)
 
 
 def in_own_penalty_area(ball_team_xy: jnp.ndarray, half_length: float) -> jnp.ndarray:

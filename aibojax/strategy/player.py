@@ -162,10 +162,19 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         positions, alive, known, mates_holding = bh.team_positions(wm, i)
         targets = s * tsdlib.formation_targets(tsd, level, ball_team)
         targets = targets.at[0].set(s * bh.goalie_target(ball_team, half_length, goal_width))
+        # Defenders mark the ball-side lane: on the goal-ball line, spread across it by
+        # their formation's y.
+        base_y = tsd.formations[level, :, 1]
+        lanes = jnp.stack([bh.lane_target(ball_team, half_length,
+                                          jnp.clip(base_y[k], -0.3, 0.3))
+                           for k in range(4)])
+        is_def = (tsd.slot_roles[level] == tsdlib.DEFENDER) & (jnp.arange(4) > 0)
+        targets = jnp.where(is_def[:, None], s * lanes, targets)
         slots = bh.assign_slots(positions, alive, targets)
         my_slot = slots[i]
         role = tsd.slot_roles[level, my_slot]
         role = jnp.where(my_slot == 0, tsdlib.GOALIE, role)
+        is_goalie = my_slot == 0
 
         holding = bh.holds_ball(ball_rel, ball_ok)
         everyone_holding = mates_holding.at[i].set(holding)
@@ -173,6 +182,10 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         # Teammates whose position is unknown cannot claim the ball.
         i_grab = ball_ok & (bh.grabber(positions, alive & known, slots, ball_xy, in_area,
                                        everyone_holding) == i)
+        # Field players next to a loose ball contest it.
+        ball_dist = jnp.linalg.norm(ball_rel)
+        i_grab = i_grab | (ball_ok & ~is_goalie & (ball_dist < bh.CONTEST_RANGE)
+                           & ~jnp.any(mates_holding))
 
         goal_xy = jnp.stack([s * half_length, 0.0])
         goal_rel = wmlib.to_robot(wm.pose, goal_xy)
@@ -181,8 +194,13 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         ball_bearing = jnp.arctan2(ball_rel[1], ball_rel[0])
 
         # Holding: shoot within range, else dribble toward the goal, turning with the ball.
-        shoot = holding & (goal_dist < params.shoot_range)
+        # The goalie clears a ball it holds at once.
+        shoot = holding & ((goal_dist < params.shoot_range) | is_goalie)
         kick, kick_angle = bh.select_shot(goal_bearing, goal_dist)
+        # The goalie blocks a ball rolling at its goal once it is close.
+        block = (is_goalie & ball_ok & ~holding & (ball_dist < bh.BLOCK_RANGE)
+                 & bh.ball_coming_at_goal(ball_team, s * ball_vel, half_length, goal_width))
+        kick = jnp.where(shoot, kick, jnp.where(block, bh.BLOCK, bh.NO_KICK))
         dribble = bh.walk_to(goal_rel, goal_bearing, owns_ball=True, slow_radius=1.0)
         dribble = (dribble[0], 0.7 * dribble[1], dribble[2], dribble[3])
         # Grabbing toward the predicted meeting point.
@@ -204,7 +222,7 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
                          jnp.clip(ball_bearing, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT))
         return bh.Command(
             direction=direction, speed=speed, turn=turn, owns_ball=owns > 0.5,
-            head_pan=head, kick=jnp.where(shoot, kick, bh.NO_KICK).astype(jnp.int32),
+            head_pan=head, kick=kick.astype(jnp.int32),
             kick_angle=kick_angle, role=role.astype(jnp.int32), looking=looking,
         )
 
