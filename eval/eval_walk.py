@@ -13,7 +13,6 @@ direction) and prints the table.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import jax
 import numpy as np
 
 from aibojax.benchmark import print_table, write_report
-from aibojax.io.common import TableError
+from aibojax.io.common import TableError, atomic_write_figure
 from aibojax.io.walk_table import load_walk_table
 from aibojax.learn.walk_objective import Cells, WalkObjective
 from aibojax.sim.randomization import Randomization
@@ -67,9 +66,7 @@ def polar_plot(rows: list[dict], path: Path) -> None:
     ax.set_title("speed (m/s) against walking direction Theta")
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    tmp = path.with_suffix(".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
+    atomic_write_figure(path, fig)
     plt.close(fig)
 
 

@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _scripts import load_script
 
 from aibojax.config import ConfigError, load_config
 from aibojax.io.walk_table import load_walk_table
@@ -135,18 +136,9 @@ def test_sigkill_then_resume_gives_the_same_parameters(reference_run, tmp_path):
     assert len(log) == 1 + 8  # header + one row per iteration: no duplicates after resume
 
 
-def _eval_walk_module():
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("eval_walk", REPO / "eval" / "eval_walk.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_eval_walk_measures_the_table_and_rejects_a_corrupted_one(reference_run, tmp_path):
     result, out = reference_run
-    eval_walk = _eval_walk_module()
+    eval_walk = load_script("eval/eval_walk.py")
     table_path = out / "walk_table.json"
     assert eval_walk.main(["--table", str(table_path), "--out", str(tmp_path), "--worlds", "8",
                            "--seconds", "2"]) == 0

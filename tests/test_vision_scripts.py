@@ -2,12 +2,12 @@
 them on held-out frames; both run as ``main(argv)`` on a tiny config, in one process so
 the render compiles once."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _scripts import load_script
 
 from aibojax.io.color_lut import read_color_lut
 from aibojax.io.distortion_tables import read_distortion_tables
@@ -19,14 +19,7 @@ CONFIG = str(REPO / "configs" / "vision.yaml")
 TINY = ["pages=3", "train_frames=4", "batch=4", "train_pixels=20000", "eval_frames=4"]
 
 
-def _load_eval_script():
-    spec = importlib.util.spec_from_file_location("eval_vision", REPO / "eval" / "eval_vision.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-eval_vision = _load_eval_script()
+eval_vision = load_script("eval/eval_vision.py")
 train_vision = eval_vision.train_vision  # the eval script imports the train script
 
 

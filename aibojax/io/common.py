@@ -10,6 +10,7 @@ Loaders use NumPy and the standard library only, so they run on the robot side.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import tempfile
@@ -36,6 +37,13 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_figure(path: str | os.PathLike, fig: Any, dpi: int = 110, **savefig) -> None:
+    """Save a matplotlib figure as PNG through ``atomic_write_bytes``."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, **savefig)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aibojax.io.common import atomic_write_figure
 from aibojax.motion.walk import WalkCommand
 from aibojax.robot import constants as C
 
@@ -35,15 +36,8 @@ def plot_learning_curve(history: list[dict], path: str | Path) -> None:
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save_atomic(fig, Path(path))
+    atomic_write_figure(path, fig)
     plt.close(fig)
-
-
-def _save_atomic(fig, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=path.suffix)
-    os.close(fd)
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
 
 
 def write_video(world, params: np.ndarray, cells, cell: int, seconds: float,

@@ -195,14 +195,18 @@ def _mujoco_trajectories(world: WalkWorld, ctrls: np.ndarray, worlds: WorldParam
                          chunk_seconds: float = 1.0):
     """All worlds through ``mujoco.rollout`` in chunks of ``chunk_seconds`` (memory)."""
     batch, n_frames, _ = ctrls.shape
-    models = [world.mj_model_for(jax.tree.map(lambda x, b=b: x[b], worlds)) for b in range(batch)]
+    # One host copy of the draws, then NumPy indexing (indexing device arrays per world
+    # costs a dispatch each: about 2 ms a world).
+    worlds = jax.tree.map(np.asarray, worlds)
+    per_world = [jax.tree.map(lambda x, b=b: x[b], worlds) for b in range(batch)]
+    models = [world.mj_model_for(wp) for wp in per_world]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     nthread = os.cpu_count() or 1
     datas = [mujoco.MjData(world.mj_model) for _ in range(nthread)]
     state = np.empty((batch, mujoco.mj_stateSize(world.mj_model, spec)))
     scratch = mujoco.MjData(world.mj_model)
     for b in range(batch):
-        scratch.qpos[:] = world.initial_qpos(jax.tree.map(lambda x, b=b: x[b], worlds), np)
+        scratch.qpos[:] = world.initial_qpos(per_world[b], np)
         scratch.qvel[:] = 0.0
         scratch.ctrl[:] = world.stand_ctrl
         mujoco.mj_forward(models[b], scratch)

@@ -3,7 +3,6 @@ a round robin, and a replay as an animated GIF or mp4. Writes are atomic."""
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from matplotlib.patches import Circle, Rectangle  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from aibojax import field as fieldlib  # noqa: E402
-from aibojax.io.common import atomic_write_bytes  # noqa: E402
+from aibojax.io.common import atomic_write_figure  # noqa: E402
 
 TEAM_COLOURS = ("#d62728", "#1f3fbf")  # red, dark blue
 GOAL_COLOURS = ("#e8c300", "#4fb3e8")  # yellow (-x), sky-blue (+x)
@@ -46,10 +45,8 @@ def draw_field(ax, field: fieldlib.Field = fieldlib.DEFAULT_FIELD, carpet: bool 
 
 
 def _save_figure(fig, path: str | os.PathLike, dpi: int = 110) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    atomic_write_figure(path, fig, dpi, bbox_inches="tight")
     plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
 
 
 def ball_heatmap(ball_xy: np.ndarray, path, field: fieldlib.Field = fieldlib.DEFAULT_FIELD,
