@@ -155,102 +155,115 @@ def to_robot_frame(robot_pose: jax.Array, xy: jax.Array) -> jax.Array:
     return (xy - robot_pose[:2]) @ _rot2(robot_pose[2])
 
 
+def _axis_inverse(d):
+    """1 / d with |d| kept >= 1e-12 (sign-preserving), elementwise."""
+    return 1.0 / jnp.where(jnp.abs(d) > 1e-12, d, 1e-12)
+
+
 def _slab_box(o, d, lo, hi):
-    """Entry distance of rays (N, 3) into an axis-aligned box, inf where missed."""
-    inv = 1.0 / jnp.where(jnp.abs(d) > 1e-12, d, 1e-12)
-    t0, t1 = (lo - o) * inv, (hi - o) * inv
-    tn = jnp.minimum(t0, t1).max(axis=-1)
-    tf = jnp.maximum(t0, t1).min(axis=-1)
+    """Entry distance of rays into an axis-aligned box, inf where missed. o: (3,) the
+    rays' common origin; d: three (N,) direction components; lo, hi: (3,) corners."""
+    tn, tf = -jnp.inf, jnp.inf
+    for a in range(3):
+        inv = _axis_inverse(d[a])
+        t0, t1 = (lo[a] - o[a]) * inv, (hi[a] - o[a]) * inv
+        tn, tf = jnp.maximum(tn, jnp.minimum(t0, t1)), jnp.minimum(tf, jnp.maximum(t0, t1))
     return jnp.where((tf >= tn) & (tn > 1e-6), tn, jnp.inf)
 
 
 def _sphere(o, d, c, r):
     oc = o - c
-    b = (oc * d).sum(-1)
-    disc = b * b - (oc * oc).sum(-1) + r * r
+    b = oc[0] * d[0] + oc[1] * d[1] + oc[2] * d[2]
+    disc = b * b - (oc * oc).sum() + r * r
     t = -b - jnp.sqrt(jnp.maximum(disc, 0.0))
     return jnp.where((disc > 0) & (t > 1e-6), t, jnp.inf)
 
 
 def _cylinder(o, d, cxy, r, z_top):
-    oc = o[..., :2] - cxy
-    dxy = d[..., :2]
-    a = (dxy * dxy).sum(-1)
-    b = (oc * dxy).sum(-1)
-    disc = b * b - a * ((oc * oc).sum(-1) - r * r)
+    oc = o[:2] - cxy
+    a = d[0] * d[0] + d[1] * d[1]
+    b = oc[0] * d[0] + oc[1] * d[1]
+    disc = b * b - a * ((oc * oc).sum() - r * r)
     t = (-b - jnp.sqrt(jnp.maximum(disc, 0.0))) / jnp.maximum(a, 1e-12)
-    z = o[..., 2] + t * d[..., 2]
+    z = o[2] + t * d[2]
     return jnp.where((disc > 0) & (t > 1e-6) & (z >= 0) & (z <= z_top), t, jnp.inf)
 
 
-def _ground_class(p: jax.Array, f: Field) -> jax.Array:
-    """(N, 2) floor points -> (N,) bool: on a white line or the centre circle."""
-    seg = fieldlib.line_segments(f)
-    a, b = seg[:, 0], seg[:, 1]
-    ab = b - a
-    t = jnp.clip(((p[:, None] - a) * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
-    dist = jnp.linalg.norm(p[:, None] - (a + t[..., None] * ab), axis=-1).min(axis=-1)
-    circle = jnp.abs(jnp.linalg.norm(p, axis=-1) - f.centre_circle_radius)
-    return (dist <= f.line_width / 2) | (circle <= f.line_width / 2)
+def _on_line(px, py, f: Field) -> jax.Array:
+    """(N,) floor points given as x and y components -> (N,) bool: on a white line or the
+    centre circle."""
+    segments = fieldlib.line_segments(f)
+    nearest = jnp.inf
+    for a, b in zip(segments[:, 0], segments[:, 1], strict=True):
+        ab = b - a
+        t = jnp.clip(((px - a[0]) * ab[0] + (py - a[1]) * ab[1]) / (ab * ab).sum(), 0.0, 1.0)
+        nearest = jnp.minimum(nearest, (px - a[0] - t * ab[0]) ** 2 + (py - a[1] - t * ab[1]) ** 2)
+    circle = jnp.abs(jnp.sqrt(px * px + py * py) - f.centre_circle_radius)
+    return (jnp.sqrt(nearest) <= f.line_width / 2) | (circle <= f.line_width / 2)
 
 
 def _cast(o, d, scene: Scene, f: Field):
-    """Nearest hit of rays (N, 3) in the world: (object id, class, shading) per ray."""
+    """Nearest hit of rays in the world: (object id, class, shading), each (N,).
+
+    o: (3,) the camera's position; d: (N, 3) unit ray directions. Every primitive is
+    intersected with scalar-by-vector arithmetic on the three direction components (no
+    per-ray origin copies, no matrix products), which XLA fuses into few kernels; the
+    nearest hit is the argmin over the primitives, the first on a tie."""
     hl = f.length / 2
     cl, cw = f.carpet_length / 2, f.carpet_width / 2
     n = d.shape[0]
+    d = (d[:, 0], d[:, 1], d[:, 2])
     ts, ids = [], []
 
-    dz = jnp.where(jnp.abs(d[:, 2]) > 1e-12, d[:, 2], -1e-12)
-    t_ground = jnp.where(d[:, 2] < 0, -o[:, 2] / dz, jnp.inf)
-    ts.append(t_ground)
-    ids.append(jnp.full(n, CARPET))
+    def keep(t, object_id):
+        ts.append(t)
+        ids.append(object_id)
 
-    inv = 1.0 / jnp.where(jnp.abs(d[:, :2]) > 1e-12, d[:, :2], 1e-12)
-    t_wall = ((jnp.sign(inv) * jnp.array([cl, cw]) - o[:, :2]) * inv).min(axis=-1)
-    z_wall = o[:, 2] + t_wall * d[:, 2]
-    ts.append(jnp.where((z_wall <= f.wall_height) & (z_wall >= 0), t_wall, jnp.inf))
-    ids.append(jnp.full(n, WALL))
+    dz = jnp.where(jnp.abs(d[2]) > 1e-12, d[2], -1e-12)
+    keep(jnp.where(d[2] < 0, -o[2] / dz, jnp.inf), CARPET)
 
-    ts.append(_sphere(o, d, scene.ball, f.ball_radius))
-    ids.append(jnp.full(n, BALL))
+    inv_x, inv_y = _axis_inverse(d[0]), _axis_inverse(d[1])
+    t_wall = jnp.minimum((jnp.sign(inv_x) * cl - o[0]) * inv_x,
+                         (jnp.sign(inv_y) * cw - o[1]) * inv_y)
+    z_wall = o[2] + t_wall * d[2]
+    keep(jnp.where((z_wall <= f.wall_height) & (z_wall >= 0), t_wall, jnp.inf), WALL)
+
+    keep(_sphere(o, d, scene.ball, f.ball_radius), BALL)
 
     for k, s in enumerate((fieldlib.YELLOW_GOAL_SIGN, fieldlib.SKY_BLUE_GOAL_SIGN)):
         x0, x1 = sorted((s * hl, s * (hl + f.goal_depth)))
         lo = jnp.array([x0, -f.goal_width / 2, 0.0])
         hi = jnp.array([x1, f.goal_width / 2, f.goal_height])
-        ts.append(_slab_box(o, d, lo, hi))
-        ids.append(jnp.full(n, GOAL_IDS[k]))
+        keep(_slab_box(o, d, lo, hi), GOAL_IDS[k])
 
     for k, cxy in enumerate(fieldlib.beacon_positions(f)):
-        ts.append(_cylinder(o, d, cxy, f.beacon_radius, f.beacon_height))
-        ids.append(jnp.full(n, BEACON_ID0 + k))
+        keep(_cylinder(o, d, cxy, f.beacon_radius, f.beacon_height), BEACON_ID0 + k)
 
     half = jnp.array(ROBOT_SIZE) / 2
+    lo = jnp.array([-half[0], -half[1], 0.0])
+    hi = jnp.array([half[0], half[1], ROBOT_SIZE[2]])
     for k in range(scene.robots.shape[0]):
-        rot = _rot2(scene.robots[k, 2])
-        o_box = jnp.concatenate([(o[:, :2] - scene.robots[k, :2]) @ rot, o[:, 2:]], axis=-1)
-        d_box = jnp.concatenate([d[:, :2] @ rot, d[:, 2:]], axis=-1)
-        lo = jnp.array([-half[0], -half[1], 0.0])
-        hi = jnp.array([half[0], half[1], ROBOT_SIZE[2]])
-        t = _slab_box(o_box, d_box, lo, hi)
-        ts.append(jnp.where(scene.robot_mask[k], t, jnp.inf))
-        ids.append(jnp.full(n, ROBOT_ID0 + k))
+        # The rays in the box's frame: rotate by -yaw about the robot's centre.
+        c, s = jnp.cos(scene.robots[k, 2]), jnp.sin(scene.robots[k, 2])
+        rel = o[:2] - scene.robots[k, :2]
+        o_box = jnp.stack([rel[0] * c + rel[1] * s, rel[1] * c - rel[0] * s, o[2]])
+        d_box = (d[0] * c + d[1] * s, d[1] * c - d[0] * s, d[2])
+        keep(jnp.where(scene.robot_mask[k], _slab_box(o_box, d_box, lo, hi), jnp.inf),
+             ROBOT_ID0 + k)
 
     t_all = jnp.stack(ts, axis=-1)
     which = jnp.argmin(t_all, axis=-1)
-    t_hit = jnp.take_along_axis(t_all, which[:, None], axis=-1)[:, 0]
-    obj = jnp.take_along_axis(jnp.stack(ids, -1), which[:, None], axis=-1)[:, 0]
-    obj = jnp.where(jnp.isfinite(t_hit), obj, BACKGROUND)
-    p = o + jnp.where(jnp.isfinite(t_hit), t_hit, 0.0)[:, None] * d
-
-    on_line = _ground_class(p[:, :2], f)
-    obj = jnp.where((obj == CARPET) & on_line, FIELD_LINE, obj)
+    nearest = jnp.take_along_axis(t_all, which[:, None], axis=-1)[:, 0]
+    hit = jnp.isfinite(nearest)
+    obj = jnp.where(hit, jnp.asarray(ids, jnp.int32)[which], BACKGROUND)
+    t_hit = jnp.where(hit, nearest, 0.0)
+    px, py, pz = (o[a] + t_hit * d[a] for a in range(3))
+    obj = jnp.where((obj == CARPET) & _on_line(px, py, f), FIELD_LINE, obj)
 
     bands = fieldlib.beacon_band_ranges(f)
     band_colour = jnp.asarray(fieldlib.BEACON_BANDS, jnp.int32)  # (4, 3)
     k_beacon = jnp.clip(obj - BEACON_ID0, 0, 3)
-    band = ((p[:, 2:3] < bands[:, 0]) & (p[:, 2:3] >= 0)).sum(-1)  # 0 = A .. 3 = below C
+    band = sum(((pz < bands[i, 0]) & (pz >= 0)).astype(jnp.int32) for i in range(3))
     beacon_cls = jnp.where(
         band >= 3, int(ColorClass.WHITE), band_colour[k_beacon, jnp.minimum(band, 2)]
     )
@@ -278,8 +291,8 @@ def _cast(o, d, scene: Scene, f: Field):
         ],
         robot_cls,
     )
-    ball_normal = (p - scene.ball) / f.ball_radius
-    shade = jnp.where(obj == BALL, 0.7 + 0.3 * jnp.clip(ball_normal[:, 2], -1.0, 1.0), 1.0)
+    normal_z = (pz - scene.ball[2]) / f.ball_radius
+    shade = jnp.where(obj == BALL, 0.7 + 0.3 * jnp.clip(normal_z, -1.0, 1.0), 1.0)
     return obj.astype(jnp.int32), cls.astype(jnp.int32), shade
 
 
@@ -369,6 +382,19 @@ def _landmark_visibility(pose, obj, f: Field, intr):
     return post_visible, beacon_visible
 
 
+def _unit_rays(pose: jax.Array, intr: camera.Intrinsics) -> jax.Array:
+    """(H * W, 3) unit directions, in the world, of the rays through every pixel centre
+    (row-major), as ``camera.pixel_rays``. Written as scaled columns of the rotation
+    rather than a matrix product: on a GPU a float32 product runs at TF32 precision by
+    default, which would bend the rays by about 1e-3."""
+    xy = camera.pixel_centres(intr).reshape(-1, 2)
+    m = (xy[:, 0] - intr.width / 2) / intr.fx
+    n = (intr.height / 2 - xy[:, 1]) / intr.fy
+    rot = pose[:3, :3]
+    d = m[:, None] * rot[:, 0] + n[:, None] * rot[:, 1] - rot[:, 2]
+    return d / jnp.sqrt((d * d).sum(-1, keepdims=True))
+
+
 def render(
     scene: Scene,
     params: RenderParams,
@@ -378,11 +404,7 @@ def render(
 ) -> Frame:
     """Render one camera frame with its ground truth (see module docstring)."""
     pose = world_from_robot(scene.robot_pose) @ scene.robot_from_camera
-    xy = camera.pixel_centres(intr).reshape(-1, 2)
-    d = camera.pixel_rays(pose, xy, intr)
-    d = d / jnp.linalg.norm(d, axis=-1, keepdims=True)
-    o = jnp.broadcast_to(pose[:3, 3], d.shape)
-    obj, cls, shade = _cast(o, d, scene, f)
+    obj, cls, shade = _cast(pose[:3, 3], _unit_rays(pose, intr), scene, f)
 
     base = params.colours[cls]
     lum = scene.gain * shade
