@@ -22,8 +22,9 @@ import numpy as np
 
 from aibojax.io.common import atomic_write_text
 from aibojax.io.skill_table import load_skill_tables, write_skill_table
-from aibojax.learn import getup, keyframes, kick
+from aibojax.learn import getup, hold, keyframes, kick
 from aibojax.motion import skills as sk
+from aibojax.motion.controller import MotionController
 from aibojax.sim.skill_eval import skill_scene
 
 KICKS = {"kick_forward": ("kick_forward_learned", sk.KICK_FORWARD),
@@ -47,15 +48,20 @@ def family_and_evaluator(skill: str, tables: dict, scene, worlds: int, from_tabl
         base = tables[name] if from_table else dataclasses.replace(
             kick.lunge_base(k), name=name, description=KICK_DESCRIPTIONS[skill])
         return kick.kick_family(base), kick.kick_evaluator(scene, k, worlds), name
+    if skill == "grab":
+        controller = MotionController(sk.SkillBank.from_tables(tables))
+        return (hold.hold_family(tables["grab"]), hold.hold_evaluator(scene, controller, worlds),
+                "grab")
     if skill in GETUPS:
         return (getup.getup_family(tables[skill]),
                 getup.getup_evaluator(scene, GETUPS[skill], worlds), skill)
-    raise ValueError(f"skill {skill!r} unknown; use one of {sorted({**KICKS, **GETUPS})}")
+    raise ValueError(f"skill {skill!r} unknown; use one of "
+                     f"{sorted({**KICKS, **GETUPS, 'grab': 0})}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--skills", nargs="+", default=[*KICKS, *GETUPS])
+    parser.add_argument("--skills", nargs="+", default=[*KICKS, *GETUPS, "grab"])
     parser.add_argument("--samples", type=int, default=72)
     parser.add_argument("--iterations", type=int, default=20)
     parser.add_argument("--policies", type=int, default=8)

@@ -6,7 +6,12 @@ a get-up, the grab), one file per skill as in the Impossibles 2007 report, secti
     {"format", "schema_version", "name" (str), "kind" (one of KINDS), "description",
      "interpolation" ("linear" | "cosine" | "step"), "joint_names" [18] (= JOINT_NAMES),
      "times_s" [K] (strictly increasing, first 0), "joints_deg" [K][18] (within the Sony
-     limits), "checksum"}
+     limits), "hold_gait" (optional; kind "grab" only), "checksum"}
+
+``hold_gait`` is what the grab plays after its keyframes while it holds the ball: the
+ellipse of the walk that turns with the ball (Impossibles 2007 report, section 6.1.2),
+``{"params": {name: value} (the walk's ellipse parameters, ``aibojax.motion.walk``),
+"irc_m": [x, y] (the rotation centre in the body frame, metres)}``.
 
 Keyframe k holds the 18 joint targets at ``times_s[k]``; between keyframes the targets
 follow ``interpolation`` (``cosine`` eases in and out, ``step`` holds the earlier one);
@@ -52,6 +57,7 @@ class SkillTable:
     times_s         (K,) float64 seconds, strictly increasing, times_s[0] == 0
     joints_deg      (K, 18) float64 degrees, ``JOINT_NAMES`` order
     description     str
+    hold_gait       None, or for the grab {"params": {name: float}, "irc_m": (x, y)}
     """
 
     name: str
@@ -60,6 +66,7 @@ class SkillTable:
     times_s: np.ndarray
     joints_deg: np.ndarray
     description: str = ""
+    hold_gait: dict | None = None
 
     @property
     def duration(self) -> float:
@@ -100,7 +107,34 @@ def validate_skill_table(table: SkillTable, path="<table>") -> SkillTable:
         k, j = np.argwhere(bad)[0]
         raise TableError(f"{path}: field 'joints_deg' keyframe {k} joint {JOINT_NAMES[j]} is "
                          f"{joints[k, j]:.3f} deg, outside {JOINT_RANGE_DEG[j].tolist()}")
-    return dataclasses.replace(table, times_s=times, joints_deg=joints)
+    return dataclasses.replace(table, times_s=times, joints_deg=joints,
+                               hold_gait=_valid_hold_gait(table, path))
+
+
+def _valid_hold_gait(table: SkillTable, path) -> dict | None:
+    gait = table.hold_gait
+    if gait is None:
+        return None
+    if table.kind != "grab":
+        raise TableError(f"{path}: field 'hold_gait' is only for kind 'grab', not "
+                         f"{table.kind!r}")
+    if not isinstance(gait, dict) or set(gait) != {"params", "irc_m"}:
+        raise TableError(f"{path}: field 'hold_gait' must hold exactly 'params' and "
+                         f"'irc_m', got {gait!r}")
+    params, irc = gait["params"], gait["irc_m"]
+    if not isinstance(params, dict) or not params or not all(
+            isinstance(k, str) and _finite_number(v) for k, v in params.items()):
+        raise TableError(f"{path}: field 'hold_gait.params' must map names to finite "
+                         f"numbers, got {params!r}")
+    if not isinstance(irc, list | tuple) or len(irc) != 2 or not all(map(_finite_number, irc)):
+        raise TableError(f"{path}: field 'hold_gait.irc_m' must be two finite numbers "
+                         f"(x, y metres), got {irc!r}")
+    return {"params": {k: float(v) for k, v in params.items()},
+            "irc_m": [float(v) for v in irc]}
+
+
+def _finite_number(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v)
 
 
 def write_skill_table(path: str | os.PathLike, table: SkillTable) -> dict:
@@ -113,6 +147,10 @@ def write_skill_table(path: str | os.PathLike, table: SkillTable) -> dict:
         "times_s": table.times_s.tolist(),
         "joints_deg": np.round(table.joints_deg, 6).tolist(),
     }
+    if table.hold_gait is not None:
+        doc["hold_gait"] = {"params": {k: round(v, 6) for k, v in
+                                       table.hold_gait["params"].items()},
+                            "irc_m": [round(v, 6) for v in table.hold_gait["irc_m"]]}
     return write_json_document(path, doc)
 
 
@@ -130,7 +168,7 @@ def load_skill_table(path: str | os.PathLike) -> SkillTable:
     return validate_skill_table(SkillTable(
         name=doc["name"], kind=doc["kind"], interpolation=doc["interpolation"],
         times_s=doc["times_s"], joints_deg=doc["joints_deg"],
-        description=doc["description"]), path)
+        description=doc["description"], hold_gait=doc.get("hold_gait")), path)
 
 
 def load_skill_tables(directory: str | os.PathLike) -> dict[str, SkillTable]:

@@ -14,6 +14,7 @@ numbers), each round in fresh ones. The scores come from ``aibojax.learn.kick`` 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import os
 from collections.abc import Callable, Sequence
@@ -32,13 +33,16 @@ from aibojax.sim.scene import Scene
 from aibojax.sim.walk_world import delay_frames
 
 TIME = "time"
+HOLD = "hold_gait"
 
 
 @dataclasses.dataclass(frozen=True)
 class Entry:
     """One parameter: ``joints`` (names, one value for all) at keyframe ``keyframe``, or
-    ``(TIME,)``: the seconds from keyframe ``keyframe - 1`` to it. ``lower``/``upper``
-    bound it, ``epsilon`` is its policy-gradient perturbation."""
+    ``(TIME,)``: the seconds from keyframe ``keyframe - 1`` to it, or ``(HOLD, name)``: a
+    grab table's hold-gait ellipse parameter ``name`` or ``"irc_x"``/``"irc_y"`` (its
+    rotation centre; ``keyframe`` unused). ``lower``/``upper`` bound it, ``epsilon`` is
+    its policy-gradient perturbation."""
 
     keyframe: int
     joints: tuple[str, ...]
@@ -58,6 +62,7 @@ class Family:
         """(D,) the base table's own values, clipped into the bounds."""
         gaps = np.diff(self.base.times_s, prepend=0.0)
         vals = [gaps[e.keyframe] if e.joints == (TIME,)
+                else _hold_value(self.base.hold_gait, e.joints[1]) if e.joints[0] == HOLD
                 else self.base.joints_deg[e.keyframe, JOINT_NAMES.index(e.joints[0])]
                 for e in self.entries]
         return np.clip(vals, [e.lower for e in self.entries], [e.upper for e in self.entries])
@@ -67,14 +72,18 @@ class Family:
         ranges); other keyframes keep their values."""
         joints = self.base.joints_deg.copy()
         gaps = np.diff(self.base.times_s, prepend=0.0)
+        hold = copy.deepcopy(self.base.hold_gait)
         for e, v in zip(self.entries, np.asarray(theta, np.float64), strict=True):
             if e.joints == (TIME,):
                 gaps[e.keyframe] = v
+            elif e.joints[0] == HOLD:
+                _set_hold_value(hold, e.joints[1], float(v))
             else:
                 for name in e.joints:
                     j = JOINT_NAMES.index(name)
                     joints[e.keyframe, j] = np.clip(v, *JOINT_RANGE_DEG[j])
         return dataclasses.replace(self.base, times_s=np.cumsum(gaps), joints_deg=joints,
+                                   hold_gait=hold,
                                    description=description or self.base.description)
 
     def pg_config(self, num_policies: int) -> PGConfig:
@@ -82,6 +91,20 @@ class Family:
                         upper=tuple(e.upper for e in self.entries),
                         epsilon=tuple(e.epsilon for e in self.entries),
                         num_policies=num_policies, step_size=1.0)
+
+
+_IRC = {"irc_x": 0, "irc_y": 1}
+
+
+def _hold_value(hold: dict, name: str) -> float:
+    return hold["irc_m"][_IRC[name]] if name in _IRC else hold["params"][name]
+
+
+def _set_hold_value(hold: dict, name: str, value: float) -> None:
+    if name in _IRC:
+        hold["irc_m"][_IRC[name]] = value
+    else:
+        hold["params"][name] = value
 
 
 def mirrored(table: SkillTable, name: str) -> SkillTable:

@@ -13,7 +13,8 @@ A per-robot state machine (Impossibles 2007 report, chapter 6 and chapter 2):
   get-up skill for the fall (front, back or side) starts, whatever else was running.
 * **grab** (section 6.1.2): ``owns_ball`` first plays the grab skill (chin over the
   ball); while it stays set the head holds the ball and the legs walk and turn, the turn
-  about the held ball (``skills.HOLD_IRC``) as the instantaneous rotation centre.
+  with the grab table's learned hold ellipse about its rotation centre at the held ball
+  (``SkillBank.hold_params``, ``hold_irc``).
 * **head** (section 6.4): with a look target the head follows ``look_at``; when the
   target is beyond the head's reach the body turns toward it. Else the head pans to
   ``command.head_pan`` at the standing tilt and nod.
@@ -194,9 +195,13 @@ class MotionController:
         velocity = command_velocity(command.replace(turn=turn), jnp.asarray(self.limits))
         moving = (jnp.abs(velocity) > 1e-6).any()
         params, wcmd = self.gait_fn(velocity)
-        # Holding the ball, the robot turns about the ball so the ball stays under the chin.
-        wcmd = wcmd.replace(irc=jnp.where(holding, jnp.asarray(sk.HOLD_IRC, jnp.float32),
-                                          wcmd.irc))
+        # Holding the ball, the robot turns about the ball with the grab's learned hold
+        # ellipse, mixed with the walk's by the stride's rotation share: a pure turn is the
+        # hold gait, a straight dribble the walk.
+        share = jnp.where(holding, jnp.abs(wcmd.turn), 0.0)
+        params = WalkParams.from_vector((1.0 - share) * params.to_vector()
+                                        + share * jnp.asarray(bank.hold_params))
+        wcmd = wcmd.replace(irc=jnp.where(holding, jnp.asarray(bank.hold_irc), wcmd.irc))
         walk_t = jnp.where(moving, state.walk_t + dt, 0.0)
         legs, _ = walk_targets(params, wcmd, walk_t)
         stand = jnp.asarray(STAND)

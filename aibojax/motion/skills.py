@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax.io.skill_table import INTERPOLATIONS, NUM_JOINTS, SkillTable, load_skill_tables
+from aibojax.motion.walk import DEFAULT_VECTOR, PARAM_NAMES
 
 SKILLS_DIR = Path(__file__).resolve().parents[2] / "assets" / "skills"
 # The strategy layer's kick names, in its KICKS order; skill k plays kick k.
@@ -38,13 +39,19 @@ class SkillBank:
     """All skills as padded arrays (static data; closed over by jitted code).
 
     times (S, K) s, padded past the end; joints (S, K, 18) rad; duration (S,) s;
-    interpolation (S,) int index into ``INTERPOLATIONS``.
+    interpolation (S,) int index into ``INTERPOLATIONS``; hold_params (12,) the ellipse
+    (``walk.PARAM_NAMES`` order) and hold_irc (2,) m the rotation centre of the walk that
+    turns holding the ball (the grab table's ``hold_gait``; without one, the default
+    ellipse about ``HOLD_IRC``).
     """
 
     times: np.ndarray
     joints: np.ndarray
     duration: np.ndarray
     interpolation: np.ndarray
+    hold_params: np.ndarray = dataclasses.field(default_factory=DEFAULT_VECTOR.copy)
+    hold_irc: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.asarray(HOLD_IRC, np.float32))
 
     @classmethod
     def from_tables(cls, tables: dict[str, SkillTable],
@@ -68,12 +75,27 @@ class SkillBank:
         return cls(times, joints,
                    np.array([tables[n].duration for n in SKILL_NAMES], np.float32),
                    np.array([INTERPOLATIONS.index(tables[n].interpolation)
-                             for n in SKILL_NAMES], np.int32))
+                             for n in SKILL_NAMES], np.int32),
+                   *hold_gait_arrays(tables["grab"]))
 
     @classmethod
     def load(cls, directory: str | Path = SKILLS_DIR,
              played: dict[str, str] | None = None) -> SkillBank:
         return cls.from_tables(load_skill_tables(directory), played)
+
+
+def hold_gait_arrays(grab: SkillTable) -> tuple[np.ndarray, np.ndarray]:
+    """(12,) ellipse parameters and (2,) rotation centre (m) of the grab table's
+    ``hold_gait`` (defaults without one); raises ``ValueError`` naming the parameters when
+    they are not the walk's."""
+    if grab.hold_gait is None:
+        return DEFAULT_VECTOR.copy(), np.asarray(HOLD_IRC, np.float32)
+    params = grab.hold_gait["params"]
+    if set(params) != set(PARAM_NAMES):
+        raise ValueError(f"skill table {grab.name!r}: field 'hold_gait.params' has "
+                         f"{sorted(params)}, expected the walk's {list(PARAM_NAMES)}")
+    return (np.array([params[n] for n in PARAM_NAMES], np.float32),
+            np.asarray(grab.hold_gait["irc_m"], np.float32))
 
 
 # Left-right mirror of an 18-joint pose: swap the left and right legs, negate the pans.
@@ -110,8 +132,6 @@ BALL_READY = {KICK_FORWARD: (0.13, 0.10), KICK_LEFT: (0.12, 0.13), KICK_RIGHT: (
 # as the strategy layer's kick table has it.
 KICK_DIRECTION_DEG = {KICK_FORWARD: 0.0, KICK_LEFT: 45.0, KICK_RIGHT: -45.0}
 # Turning while holding the ball rotates about it (the report's section 6.1.2: rotation
-# with the ball about the instantaneous rotation centre). The held ball sits about 0.17 m
-# ahead of the shoulders, but the walk turns about a point nearer the body than the one
-# commanded: commanding 0.25 m kept the ball within 7 cm of the chin over a half turn in
-# C MuJoCo (0.17 m let it drift 12 cm sideways; grid of 0.22-0.33 m x neck x nod).
+# with the ball about the instantaneous rotation centre): the centre (body frame, m) of a
+# grab table without a learned ``hold_gait``, about where the held ball lies.
 HOLD_IRC = (0.25, 0.0)

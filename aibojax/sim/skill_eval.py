@@ -17,7 +17,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from aibojax.motion.controller import MotionController, MotionState
+from aibojax.motion.controller import MotionController, MotionState, idle_command
+from aibojax.motion.skills import GRAB
 from aibojax.sim import physics
 from aibojax.sim.scene import BALL_QPOS, Scene, build_scene
 from aibojax.types import Command
@@ -65,20 +66,35 @@ def batched_step(controller: MotionController):
     return jax.jit(jax.vmap(controller.step, in_axes=(0, None, 0, 0, None)))
 
 
+@functools.cache
+def batched_hold_step(controller: MotionController):
+    """The controller's step with each world's own hold gait (last argument, (B, 14): the
+    12 ellipse parameters and the rotation centre (x, y) m), vmapped and jitted."""
+    def one(state, command, pose, look, valid, hold):
+        bank = dataclasses.replace(controller.bank, hold_params=hold[:12], hold_irc=hold[12:])
+        return dataclasses.replace(controller, bank=bank).step(state, command, pose, look, valid)
+    return jax.jit(jax.vmap(one, in_axes=(0, None, 0, 0, None, 0)))
+
+
 def run_controller(scene: Scene, controller: MotionController, state: np.ndarray,
                    command_at: Callable[[int], Command], frames: int,
                    look_target: np.ndarray | None = None,
-                   motion: MotionState | None = None):
+                   motion: MotionState | None = None, hold: np.ndarray | None = None):
     """Run B worlds of the one-robot scene for ``frames`` 8 ms frames.
 
     ``command_at(frame)`` gives the (unbatched) command of that frame for every world;
-    ``look_target`` (B, 2) world metres or None. The servos act on each frame's targets
-    ``scene.latency_frames`` frames late. Returns qpos per frame (B, frames, nq),
-    targets (B, frames, 18) and the final ``MotionState`` (batched).
+    ``look_target`` (B, 2) world metres or None; ``hold`` (B, 14) or None: each world's
+    hold gait (``batched_hold_step``) in place of the skill bank's. The servos act on each
+    frame's targets ``scene.latency_frames`` frames late. Returns qpos per frame
+    (B, frames, nq), targets (B, frames, 18) and the final ``MotionState`` (batched).
     """
     m, batch = scene.model, state.shape[0]
     nq = m.nq
-    step = batched_step(controller)
+    if hold is None:
+        step = batched_step(controller)
+    else:
+        held, hold = batched_hold_step(controller), jnp.asarray(hold, jnp.float32)
+        step = lambda *args: held(*args, hold)  # noqa: E731
     if motion is None:
         motion = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), controller.init())
     look = jnp.zeros((batch, 2)) if look_target is None else jnp.asarray(look_target)
@@ -225,3 +241,43 @@ def yaw_of(qpos_robot: np.ndarray) -> np.ndarray:
     pose = body_pose(qpos_robot.reshape(-1, qpos_robot.shape[-1]))
     yaw = np.arctan2(pose[:, 1, 0], pose[:, 0, 0]).reshape(qpos_robot.shape[:2])
     return np.unwrap(yaw, axis=1)
+
+
+HOLD_TURN_SECONDS = 6.5  # the grab, then a half turn holding the ball
+CHIN_STRIDE = 4  # frames between chin-distance checks (32 ms)
+
+
+@dataclasses.dataclass(frozen=True)
+class HoldTurn:
+    """Outcome per world of a grab and a turn holding the ball: ``turned`` (B,) bool, the
+    body turned 180 degrees; ``half_turn`` (B,) the frame it did (``frames`` if never);
+    ``turn`` (B,) rad, the largest turn reached; ``chin_max`` (B,) m, the ball's largest
+    distance from the chin from the end of the grab until the half turn."""
+
+    turned: np.ndarray
+    half_turn: np.ndarray
+    turn: np.ndarray
+    chin_max: np.ndarray
+
+    def kept(self, reach: float = 0.10) -> np.ndarray:
+        """(B,) bool: turned 180 degrees with the ball within ``reach`` m of the chin."""
+        return self.turned & (self.chin_max <= reach)
+
+
+def hold_turn(scene: Scene, controller: MotionController, qpos: np.ndarray,
+              hold: np.ndarray | None = None,
+              frames: int = round(HOLD_TURN_SECONDS / 0.008)) -> HoldTurn:
+    """Command B worlds (qpos (B, nq), the ball ready for the grab) to own the ball and
+    turn left at full rate for ``frames`` frames; ``hold`` as in ``run_controller``."""
+    command = idle_command(owns_ball=True, turn=1.0)
+    qs, _, _ = run_controller(scene, controller, initial_states(scene, qpos),
+                              lambda f: command, frames, hold=hold)
+    yaw = yaw_of(qs[:, :, scene.robot_qpos(0)])
+    gained = yaw - yaw[:, :1]
+    turned = gained >= np.pi
+    half_turn = np.where(turned.any(1), turned.argmax(1), frames)
+    grabbed = int(np.ceil(controller.bank.duration[GRAB] / 0.008))
+    dist = chin_ball_distance(scene, qs[:, grabbed::CHIN_STRIDE])
+    frame = grabbed + CHIN_STRIDE * np.arange(dist.shape[1])
+    chin_max = np.where(frame[None] <= half_turn[:, None], dist, 0.0).max(1)
+    return HoldTurn(turned.any(1), half_turn, gained.max(1), chin_max)
