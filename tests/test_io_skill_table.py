@@ -63,11 +63,39 @@ def _tamper(tmp_path, edit):
     ("name", lambda d: d.__setitem__("name", "other")),
     ("description", lambda d: d.pop("description")),
     ("schema_version", lambda d: d.__setitem__("schema_version", 2)),
+    ("hold_gait", lambda d: d.__setitem__("hold_gait", HOLD)),  # a kick holds no ball
 ])
 def test_malformed_table_is_rejected_naming_the_field(tmp_path, field, edit):
     path = _tamper(tmp_path, edit)
     with pytest.raises(TableError, match=f"'{field}'"):
         load_skill_table(path)
+
+
+HOLD = {"params": {"a_front": 0.02, "period": 0.5}, "irc_m": [0.2, 0.0]}
+
+
+def test_grab_hold_gait_round_trips(tmp_path):
+    path = tmp_path / "grab.json"
+    write_skill_table(path, _table(name="grab", kind="grab", hold_gait=HOLD))
+    assert load_skill_table(path).hold_gait == HOLD
+
+
+@pytest.mark.parametrize("field, gait", [
+    ("hold_gait", {"params": HOLD["params"]}),
+    ("hold_gait.params", {"params": {"a_front": "long"}, "irc_m": [0.2, 0.0]}),
+    ("hold_gait.irc_m", {"params": HOLD["params"], "irc_m": [0.2]}),
+    ("hold_gait.irc_m", {"params": HOLD["params"], "irc_m": [0.2, float("nan")]}),
+])
+def test_malformed_hold_gait_is_rejected_naming_the_field(tmp_path, field, gait):
+    with pytest.raises(TableError, match=f"'{field}'"):
+        write_skill_table(tmp_path / "grab.json", _table(name="grab", kind="grab",
+                                                          hold_gait=gait))
+
+
+def test_hold_gait_of_other_parameters_is_rejected_naming_the_field():
+    from aibojax.motion.skills import hold_gait_arrays
+    with pytest.raises(ValueError, match="'hold_gait.params'"):
+        hold_gait_arrays(_table(name="grab", kind="grab", hold_gait=HOLD))
 
 
 def test_tampered_checksum_is_rejected(tmp_path):

@@ -1,13 +1,16 @@
-"""Re-learn the kicks and get-ups for the calibrated ERS-7 servos (C MuJoCo, CPU) and write
-their tables to ``assets/skills``: every shipped learned table is reproduced by
+"""Re-learn the kicks, get-ups and the grab's hold gait for the calibrated ERS-7 servos
+(C MuJoCo, CPU) and write their tables to ``assets/skills``: every shipped learned table is
+reproduced by
 
     python train/learn_skills.py --skills kick_forward kick_left getup_back getup_side
+    python train/learn_skills.py --skills grab
 
 Each search (``aibojax.learn.keyframes.search``) starts from the get-up table in
 ``assets/skills`` or the hand-designed lunge kick (``aibojax.learn.kick.lunge_base``), and
 samples ``--samples`` tables around it, then runs ``--iterations`` policy-gradient rounds
 of ``--policies`` perturbations, each candidate scored in ``--worlds`` randomized worlds
-(``aibojax.learn.kick``, ``aibojax.learn.getup``). ``kick_right`` is written as the learned
+(``aibojax.learn.kick``, ``aibojax.learn.getup``, ``aibojax.learn.hold``: the grab's hold
+gait, the ellipse of the turn holding the ball). ``kick_right`` is written as the learned
 left kick mirrored. The search log goes to ``--log`` (JSON).
 """
 
@@ -38,20 +41,29 @@ KICK_DESCRIPTIONS = {
                  "0.13 m left) leaves to the front left.",
 }
 GETUPS = {"getup_back": "back", "getup_side": "side"}
+GRAB_DESCRIPTION = (
+    "The grab (report 6.1.2): front legs open, neck lowered fully (-80 degrees), the head "
+    "nodded up so the chin comes down over the ball; the last keyframe is the head pose held "
+    "while walking and turning with the ball (neck and nod chosen by search in C MuJoCo for "
+    "a ball kept under the chin over a half turn). hold_gait: the ellipse and rotation "
+    "centre of the turn holding the ball, searched from the default ellipse about 0.25 m "
+    "ahead by python train/learn_skills.py --skills grab.")
 
 
 def family_and_evaluator(skill: str, tables: dict, scene, worlds: int, from_table: bool):
     """(family, evaluate, output table name) of one searchable skill; a kick starts from
-    its table in ``tables`` where ``from_table``, else from the lunge design."""
+    its table in ``tables`` where ``from_table``, else from the lunge design; the grab's
+    hold gait from its table's where ``from_table``, else from the default ellipse."""
     if skill in KICKS:
         name, k = KICKS[skill]
         base = tables[name] if from_table else dataclasses.replace(
             kick.lunge_base(k), name=name, description=KICK_DESCRIPTIONS[skill])
         return kick.kick_family(base), kick.kick_evaluator(scene, k, worlds), name
     if skill == "grab":
+        base = tables["grab"] if from_table else dataclasses.replace(
+            tables["grab"], hold_gait=None, description=GRAB_DESCRIPTION)
         controller = MotionController(sk.SkillBank.from_tables(tables))
-        return (hold.hold_family(tables["grab"]), hold.hold_evaluator(scene, controller, worlds),
-                "grab")
+        return hold.hold_family(base), hold.hold_evaluator(scene, controller, worlds), "grab"
     if skill in GETUPS:
         return (getup.getup_family(tables[skill]),
                 getup.getup_evaluator(scene, GETUPS[skill], worlds), skill)
@@ -69,7 +81,8 @@ def main() -> None:
     parser.add_argument("--spread", type=float, default=2.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--from-table", action="store_true",
-                        help="kicks start from their tables in --out (a second run)")
+                        help="kicks and the hold gait start from their tables in --out "
+                             "(a second run)")
     parser.add_argument("--out", default=str(sk.SKILLS_DIR))
     parser.add_argument("--log", default="skill_search_log.json")
     args = parser.parse_args()
