@@ -4,13 +4,15 @@ reproduced by
 
     python train/learn_skills.py --skills kick_forward kick_left getup_back getup_side
     python train/learn_skills.py --skills grab
+    python train/learn_skills.py --skills grab_walk
 
 Each search (``aibojax.learn.keyframes.search``) starts from the get-up table in
 ``assets/skills`` or the hand-designed lunge kick (``aibojax.learn.kick.lunge_base``), and
 samples ``--samples`` tables around it, then runs ``--iterations`` policy-gradient rounds
 of ``--policies`` perturbations, each candidate scored in ``--worlds`` randomized worlds
 (``aibojax.learn.kick``, ``aibojax.learn.getup``, ``aibojax.learn.hold``: the grab's hold
-gait, the ellipse of the turn holding the ball). ``kick_right`` is written as the learned
+gait, the ellipse of the turn holding the ball; ``grab_walk``: its hold walk, the ellipse
+of the walk ahead holding the ball, searched after the turn). ``kick_right`` is written as the learned
 left kick mirrored. The search log goes to ``--log`` (JSON).
 """
 
@@ -48,6 +50,10 @@ GRAB_DESCRIPTION = (
     "a ball kept under the chin over a half turn). hold_gait: the ellipse and rotation "
     "centre of the turn holding the ball, searched from the default ellipse about 0.25 m "
     "ahead by python train/learn_skills.py --skills grab.")
+HOLD_WALK_DESCRIPTION = (
+    "hold_gait.walk_params: the ellipse of the walk straight ahead holding the ball, "
+    "searched from the walk's default ellipse by python train/learn_skills.py --skills "
+    "grab_walk")
 
 
 def family_and_evaluator(skill: str, tables: dict, scene, worlds: int, from_table: bool):
@@ -64,16 +70,26 @@ def family_and_evaluator(skill: str, tables: dict, scene, worlds: int, from_tabl
             tables["grab"], hold_gait=None, description=GRAB_DESCRIPTION)
         controller = MotionController(sk.SkillBank.from_tables(tables))
         return hold.hold_family(base), hold.hold_evaluator(scene, controller, worlds), "grab"
+    if skill == "grab_walk":
+        base = tables["grab"]
+        if not from_table and base.hold_gait is not None:
+            gait = {k: v for k, v in base.hold_gait.items() if k != "walk_params"}
+            base = dataclasses.replace(base, hold_gait=gait)
+        base = dataclasses.replace(base, description=base.description.split(
+            HOLD_WALK_DESCRIPTION)[0].rstrip() + " " + HOLD_WALK_DESCRIPTION)
+        controller = MotionController(sk.SkillBank.from_tables(tables))
+        return (hold.hold_walk_family(base),
+                hold.hold_evaluator(scene, controller, worlds, walking=True), "grab")
     if skill in GETUPS:
         return (getup.getup_family(tables[skill]),
                 getup.getup_evaluator(scene, GETUPS[skill], worlds), skill)
     raise ValueError(f"skill {skill!r} unknown; use one of "
-                     f"{sorted({**KICKS, **GETUPS, 'grab': 0})}")
+                     f"{sorted({**KICKS, **GETUPS, 'grab': 0, 'grab_walk': 0})}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--skills", nargs="+", default=[*KICKS, *GETUPS, "grab"])
+    parser.add_argument("--skills", nargs="+", default=[*KICKS, *GETUPS, "grab", "grab_walk"])
     parser.add_argument("--samples", type=int, default=72)
     parser.add_argument("--iterations", type=int, default=20)
     parser.add_argument("--policies", type=int, default=8)
@@ -101,11 +117,13 @@ def main() -> None:
                f"{args.iterations} policy-gradient rounds x {args.policies + 1} tables x "
                f"{args.worlds} worlds, seed {args.seed}, C MuJoCo, {minutes:.1f} min on CPU")
         base = family.base.description
-        desc = (f"{base} Then re-learned ({run})." if "Re-learned" in base else
+        desc = (f"{base} ({run})." if skill == "grab_walk" else
+                f"{base} Then re-learned ({run})." if "Re-learned" in base else
                 f"{base} Re-learned for the calibrated ers7 servos by train/learn_skills.py "
                 f"({run}).")
         table = family.table(best, desc)
         write_skill_table(f"{args.out}/{name}.json", table)
+        tables[name] = table  # the hold walk searched after the turn starts from it
         if skill == "kick_left":
             right = keyframes.mirrored(table, "kick_right")
             write_skill_table(f"{args.out}/kick_right.json", dataclasses.replace(

@@ -11,7 +11,9 @@ a get-up, the grab), one file per skill as in the Impossibles 2007 report, secti
 ``hold_gait`` is what the grab plays after its keyframes while it holds the ball: the
 ellipse of the walk that turns with the ball (Impossibles 2007 report, section 6.1.2),
 ``{"params": {name: value} (the walk's ellipse parameters, ``aibojax.motion.walk``),
-"irc_m": [x, y] (the rotation centre in the body frame, metres)}``.
+"irc_m": [x, y] (the rotation centre in the body frame, metres), "walk_params" (optional):
+{name: value} (the ellipse of the walk straight ahead with the ball)}``. Without
+``walk_params`` a straight dribble walks with the walk's own ellipse.
 
 Keyframe k holds the 18 joint targets at ``times_s[k]``; between keyframes the targets
 follow ``interpolation`` (``cosine`` eases in and out, ``step`` holds the earlier one);
@@ -43,6 +45,7 @@ JOINT_RANGE_DEG = np.concatenate([
     np.rad2deg(C.LEG_JOINT_RANGE).reshape(12, 2), np.rad2deg(C.HEAD_JOINT_RANGE),
     np.rad2deg(C.TAIL_JOINT_RANGE), [MOUTH_RANGE_DEG]])  # (18, 2)
 LIMIT_SLACK_DEG = 1e-6
+HOLD_FIELDS = {"params", "irc_m", "walk_params"}
 FIELDS = ("name", "kind", "description", "interpolation", "joint_names", "times_s",
           "joints_deg")
 
@@ -57,7 +60,8 @@ class SkillTable:
     times_s         (K,) float64 seconds, strictly increasing, times_s[0] == 0
     joints_deg      (K, 18) float64 degrees, ``JOINT_NAMES`` order
     description     str
-    hold_gait       None, or for the grab {"params": {name: float}, "irc_m": (x, y)}
+    hold_gait       None, or for the grab {"params": {name: float}, "irc_m": (x, y)} and
+                    optionally "walk_params": {name: float}
     """
 
     name: str
@@ -118,19 +122,26 @@ def _valid_hold_gait(table: SkillTable, path) -> dict | None:
     if table.kind != "grab":
         raise TableError(f"{path}: field 'hold_gait' is only for kind 'grab', not "
                          f"{table.kind!r}")
-    if not isinstance(gait, dict) or set(gait) != {"params", "irc_m"}:
-        raise TableError(f"{path}: field 'hold_gait' must hold exactly 'params' and "
-                         f"'irc_m', got {gait!r}")
-    params, irc = gait["params"], gait["irc_m"]
-    if not isinstance(params, dict) or not params or not all(
-            isinstance(k, str) and _finite_number(v) for k, v in params.items()):
-        raise TableError(f"{path}: field 'hold_gait.params' must map names to finite "
-                         f"numbers, got {params!r}")
+    if not isinstance(gait, dict) or not {"params", "irc_m"} <= set(gait) <= HOLD_FIELDS:
+        raise TableError(f"{path}: field 'hold_gait' must hold 'params' and 'irc_m' and "
+                         f"optionally 'walk_params', got {gait!r}")
+    irc = gait["irc_m"]
     if not isinstance(irc, list | tuple) or len(irc) != 2 or not all(map(_finite_number, irc)):
         raise TableError(f"{path}: field 'hold_gait.irc_m' must be two finite numbers "
                          f"(x, y metres), got {irc!r}")
-    return {"params": {k: float(v) for k, v in params.items()},
-            "irc_m": [float(v) for v in irc]}
+    valid = {"params": _valid_params(gait["params"], "params", path),
+             "irc_m": [float(v) for v in irc]}
+    if "walk_params" in gait:
+        valid["walk_params"] = _valid_params(gait["walk_params"], "walk_params", path)
+    return valid
+
+
+def _valid_params(params, field: str, path) -> dict:
+    if not isinstance(params, dict) or not params or not all(
+            isinstance(k, str) and _finite_number(v) for k, v in params.items()):
+        raise TableError(f"{path}: field 'hold_gait.{field}' must map names to finite "
+                         f"numbers, got {params!r}")
+    return {k: float(v) for k, v in params.items()}
 
 
 def _finite_number(v) -> bool:
@@ -148,9 +159,12 @@ def write_skill_table(path: str | os.PathLike, table: SkillTable) -> dict:
         "joints_deg": np.round(table.joints_deg, 6).tolist(),
     }
     if table.hold_gait is not None:
-        doc["hold_gait"] = {"params": {k: round(v, 6) for k, v in
-                                       table.hold_gait["params"].items()},
-                            "irc_m": [round(v, 6) for v in table.hold_gait["irc_m"]]}
+        gait = table.hold_gait
+        doc["hold_gait"] = {"params": {k: round(v, 6) for k, v in gait["params"].items()},
+                            "irc_m": [round(v, 6) for v in gait["irc_m"]]}
+        if "walk_params" in gait:
+            doc["hold_gait"]["walk_params"] = {k: round(v, 6) for k, v in
+                                               gait["walk_params"].items()}
     return write_json_document(path, doc)
 
 

@@ -34,6 +34,8 @@ from aibojax.sim.walk_world import delay_frames
 
 TIME = "time"
 HOLD = "hold_gait"
+HOLD_WALK = "hold_walk"
+_HOLDS = (HOLD, HOLD_WALK)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,7 +43,8 @@ class Entry:
     """One parameter: ``joints`` (names, one value for all) at keyframe ``keyframe``, or
     ``(TIME,)``: the seconds from keyframe ``keyframe - 1`` to it, or ``(HOLD, name)``: a
     grab table's hold-gait ellipse parameter ``name`` or ``"irc_x"``/``"irc_y"`` (its
-    rotation centre; ``keyframe`` unused). ``lower``/``upper`` bound it, ``epsilon`` is
+    rotation centre; ``keyframe`` unused), or ``(HOLD_WALK, name)``: its hold walk's
+    ellipse parameter ``name`` (``hold_gait.walk_params``). ``lower``/``upper`` bound it, ``epsilon`` is
     its policy-gradient perturbation."""
 
     keyframe: int
@@ -62,7 +65,7 @@ class Family:
         """(D,) the base table's own values, clipped into the bounds."""
         gaps = np.diff(self.base.times_s, prepend=0.0)
         vals = [gaps[e.keyframe] if e.joints == (TIME,)
-                else _hold_value(self.base.hold_gait, e.joints[1]) if e.joints[0] == HOLD
+                else _hold_value(self.base.hold_gait, e.joints) if e.joints[0] in _HOLDS
                 else self.base.joints_deg[e.keyframe, JOINT_NAMES.index(e.joints[0])]
                 for e in self.entries]
         return np.clip(vals, [e.lower for e in self.entries], [e.upper for e in self.entries])
@@ -76,8 +79,8 @@ class Family:
         for e, v in zip(self.entries, np.asarray(theta, np.float64), strict=True):
             if e.joints == (TIME,):
                 gaps[e.keyframe] = v
-            elif e.joints[0] == HOLD:
-                _set_hold_value(hold, e.joints[1], float(v))
+            elif e.joints[0] in _HOLDS:
+                _set_hold_value(hold, e.joints, float(v))
             else:
                 for name in e.joints:
                     j = JOINT_NAMES.index(name)
@@ -96,12 +99,18 @@ class Family:
 _IRC = {"irc_x": 0, "irc_y": 1}
 
 
-def _hold_value(hold: dict, name: str) -> float:
+def _hold_value(hold: dict, joints: tuple[str, ...]) -> float:
+    if joints[0] == HOLD_WALK:
+        return hold["walk_params"][joints[1]]
+    name = joints[1]
     return hold["irc_m"][_IRC[name]] if name in _IRC else hold["params"][name]
 
 
-def _set_hold_value(hold: dict, name: str, value: float) -> None:
-    if name in _IRC:
+def _set_hold_value(hold: dict, joints: tuple[str, ...], value: float) -> None:
+    name = joints[1]
+    if joints[0] == HOLD_WALK:
+        hold["walk_params"][name] = value
+    elif name in _IRC:
         hold["irc_m"][_IRC[name]] = value
     else:
         hold["params"][name] = value

@@ -14,7 +14,8 @@ A per-robot state machine (Impossibles 2007 report, chapter 6 and chapter 2):
 * **grab** (section 6.1.2): ``owns_ball`` first plays the grab skill (chin over the
   ball); while it stays set the head holds the ball and the legs walk and turn, the turn
   with the grab table's learned hold ellipse about its rotation centre at the held ball
-  (``SkillBank.hold_params``, ``hold_irc``).
+  (``SkillBank.hold_params``, ``hold_irc``), the walk ahead with its learned hold-walk
+  ellipse (``SkillBank.hold_walk_params``).
 * **head** (section 6.4): with a look target the head follows ``look_at``; when the
   target is beyond the head's reach the body turns toward it. Else the head pans to
   ``command.head_pan`` at the standing tilt and nod.
@@ -196,10 +197,14 @@ class MotionController:
         moving = (jnp.abs(velocity) > 1e-6).any()
         params, wcmd = self.gait_fn(velocity)
         # Holding the ball, the robot turns about the ball with the grab's learned hold
-        # ellipse, mixed with the walk's by the stride's rotation share: a pure turn is the
-        # hold gait, a straight dribble the walk.
+        # ellipse, mixed by the stride's rotation share with the ellipse of the learned
+        # hold walk (the walk's own without one): a pure turn is the hold gait, a straight
+        # dribble the hold walk.
         share = jnp.where(holding, jnp.abs(wcmd.turn), 0.0)
-        params = WalkParams.from_vector((1.0 - share) * params.to_vector()
+        ahead = params.to_vector()
+        if bank.hold_walk_params is not None:
+            ahead = jnp.where(holding, jnp.asarray(bank.hold_walk_params), ahead)
+        params = WalkParams.from_vector((1.0 - share) * ahead
                                         + share * jnp.asarray(bank.hold_params))
         wcmd = wcmd.replace(irc=jnp.where(holding, jnp.asarray(bank.hold_irc), wcmd.irc))
         walk_t = jnp.where(moving, state.walk_t + dt, 0.0)

@@ -42,7 +42,8 @@ class SkillBank:
     interpolation (S,) int index into ``INTERPOLATIONS``; hold_params (12,) the ellipse
     (``walk.PARAM_NAMES`` order) and hold_irc (2,) m the rotation centre of the walk that
     turns holding the ball (the grab table's ``hold_gait``; without one, the default
-    ellipse about ``HOLD_IRC``).
+    ellipse about ``HOLD_IRC``); hold_walk_params (12,) or None: the ellipse of the walk
+    straight ahead holding the ball (``hold_gait.walk_params``; None: the walk's own).
     """
 
     times: np.ndarray
@@ -52,6 +53,7 @@ class SkillBank:
     hold_params: np.ndarray = dataclasses.field(default_factory=DEFAULT_VECTOR.copy)
     hold_irc: np.ndarray = dataclasses.field(
         default_factory=lambda: np.asarray(HOLD_IRC, np.float32))
+    hold_walk_params: np.ndarray | None = None
 
     @classmethod
     def from_tables(cls, tables: dict[str, SkillTable],
@@ -76,7 +78,7 @@ class SkillBank:
                    np.array([tables[n].duration for n in SKILL_NAMES], np.float32),
                    np.array([INTERPOLATIONS.index(tables[n].interpolation)
                              for n in SKILL_NAMES], np.int32),
-                   *hold_gait_arrays(tables["grab"]))
+                   *hold_gait_arrays(tables["grab"]), hold_walk_array(tables["grab"]))
 
     @classmethod
     def load(cls, directory: str | Path = SKILLS_DIR,
@@ -90,12 +92,23 @@ def hold_gait_arrays(grab: SkillTable) -> tuple[np.ndarray, np.ndarray]:
     they are not the walk's."""
     if grab.hold_gait is None:
         return DEFAULT_VECTOR.copy(), np.asarray(HOLD_IRC, np.float32)
-    params = grab.hold_gait["params"]
+    return (_ellipse(grab, "params"), np.asarray(grab.hold_gait["irc_m"], np.float32))
+
+
+def hold_walk_array(grab: SkillTable) -> np.ndarray | None:
+    """(12,) ellipse of the walk straight ahead holding the ball (the grab table's
+    ``hold_gait.walk_params``), or None without one."""
+    if grab.hold_gait is None or "walk_params" not in grab.hold_gait:
+        return None
+    return _ellipse(grab, "walk_params")
+
+
+def _ellipse(grab: SkillTable, field: str) -> np.ndarray:
+    params = grab.hold_gait[field]
     if set(params) != set(PARAM_NAMES):
-        raise ValueError(f"skill table {grab.name!r}: field 'hold_gait.params' has "
+        raise ValueError(f"skill table {grab.name!r}: field 'hold_gait.{field}' has "
                          f"{sorted(params)}, expected the walk's {list(PARAM_NAMES)}")
-    return (np.array([params[n] for n in PARAM_NAMES], np.float32),
-            np.asarray(grab.hold_gait["irc_m"], np.float32))
+    return np.array([params[n] for n in PARAM_NAMES], np.float32)
 
 
 # Left-right mirror of an 18-joint pose: swap the left and right legs, negate the pans.

@@ -69,9 +69,12 @@ def batched_step(controller: MotionController):
 @functools.cache
 def batched_hold_step(controller: MotionController):
     """The controller's step with each world's own hold gait (last argument, (B, 14): the
-    12 ellipse parameters and the rotation centre (x, y) m), vmapped and jitted."""
+    12 ellipse parameters and the rotation centre (x, y) m; or (B, 26): then also the 12
+    of the hold walk), vmapped and jitted."""
     def one(state, command, pose, look, valid, hold):
-        bank = dataclasses.replace(controller.bank, hold_params=hold[:12], hold_irc=hold[12:])
+        walk = hold[14:] if hold.shape[0] > 14 else controller.bank.hold_walk_params
+        bank = dataclasses.replace(controller.bank, hold_params=hold[:12],
+                                   hold_irc=hold[12:14], hold_walk_params=walk)
         return dataclasses.replace(controller, bank=bank).step(state, command, pose, look, valid)
     return jax.jit(jax.vmap(one, in_axes=(0, None, 0, 0, None, 0)))
 
@@ -83,7 +86,7 @@ def run_controller(scene: Scene, controller: MotionController, state: np.ndarray
     """Run B worlds of the one-robot scene for ``frames`` 8 ms frames.
 
     ``command_at(frame)`` gives the (unbatched) command of that frame for every world;
-    ``look_target`` (B, 2) world metres or None; ``hold`` (B, 14) or None: each world's
+    ``look_target`` (B, 2) world metres or None; ``hold`` (B, 14 or 26) or None: each world's
     hold gait (``batched_hold_step``) in place of the skill bank's. The servos act on each
     frame's targets ``scene.latency_frames`` frames late. Returns qpos per frame
     (B, frames, nq), targets (B, frames, 18) and the final ``MotionState`` (batched).
@@ -281,3 +284,48 @@ def hold_turn(scene: Scene, controller: MotionController, qpos: np.ndarray,
     frame = grabbed + CHIN_STRIDE * np.arange(dist.shape[1])
     chin_max = np.where(frame[None] <= half_turn[:, None], dist, 0.0).max(1)
     return HoldTurn(turned.any(1), half_turn, gained.max(1), chin_max)
+
+
+HOLD_WALK_SECONDS = 4.0  # the grab, then 3.5 s walking straight ahead holding the ball
+
+
+@dataclasses.dataclass(frozen=True)
+class HoldWalk:
+    """Outcome per world of a grab and a walk straight ahead holding the ball, from the end
+    of the grab: ``distance`` (B,) m the body covered along its heading at the grab's end;
+    ``kept_distance`` (B,) m of it covered before the ball first left ``reach`` of the
+    chin (all of it if never); ``chin_max`` (B,) m, the ball's largest distance from the
+    chin; ``seconds`` the walk's duration."""
+
+    distance: np.ndarray
+    kept_distance: np.ndarray
+    chin_max: np.ndarray
+    seconds: float
+
+    def kept(self, distance: float) -> np.ndarray:
+        """(B,) bool: walked ``distance`` m with the ball within reach of the chin."""
+        return self.kept_distance >= distance
+
+
+def hold_walk(scene: Scene, controller: MotionController, qpos: np.ndarray,
+              hold: np.ndarray | None = None, speed: float = 1.0, reach: float = 0.10,
+              frames: int = round(HOLD_WALK_SECONDS / 0.008)) -> HoldWalk:
+    """Command B worlds (qpos (B, nq), the ball ready for the grab) to own the ball and
+    walk straight ahead at ``speed`` (fraction of the forward limit) for ``frames``
+    frames; ``hold`` as in ``run_controller``."""
+    command = idle_command(owns_ball=True, speed=speed)
+    qs, _, _ = run_controller(scene, controller, initial_states(scene, qpos),
+                              lambda f: command, frames, hold=hold)
+    grabbed = int(np.ceil(controller.bank.duration[GRAB] / 0.008))
+    rq = scene.robot_qpos(0)
+    robot = qs[:, grabbed::CHIN_STRIDE, rq]
+    heading = yaw_of(robot[:, :1])[:, 0]
+    step = robot[:, :, :2] - robot[:, :1, :2]
+    ahead = step[..., 0] * np.cos(heading)[:, None] + step[..., 1] * np.sin(heading)[:, None]
+    dist = chin_ball_distance(scene, qs[:, grabbed::CHIN_STRIDE])
+    lost = dist > reach
+    first = np.where(lost.any(1), lost.argmax(1), dist.shape[1])
+    before = np.arange(dist.shape[1])[None] < first[:, None]
+    kept = np.where(before, ahead, -np.inf).max(1, initial=0.0)
+    return HoldWalk(ahead[:, -1], np.maximum(kept, 0.0), dist.max(1),
+                    (frames - grabbed) * 0.008)
