@@ -78,6 +78,9 @@ def test_grab_hold_gait_round_trips(tmp_path):
     path = tmp_path / "grab.json"
     write_skill_table(path, _table(name="grab", kind="grab", hold_gait=HOLD))
     assert load_skill_table(path).hold_gait == HOLD
+    walking = {**HOLD, "walk_params": {"a_front": 0.01, "period": 0.4}}
+    write_skill_table(path, _table(name="grab", kind="grab", hold_gait=walking))
+    assert load_skill_table(path).hold_gait == walking
 
 
 @pytest.mark.parametrize("field, gait", [
@@ -85,6 +88,9 @@ def test_grab_hold_gait_round_trips(tmp_path):
     ("hold_gait.params", {"params": {"a_front": "long"}, "irc_m": [0.2, 0.0]}),
     ("hold_gait.irc_m", {"params": HOLD["params"], "irc_m": [0.2]}),
     ("hold_gait.irc_m", {"params": HOLD["params"], "irc_m": [0.2, float("nan")]}),
+    ("hold_gait.walk_params", {**HOLD, "walk_params": {"period": None}}),
+    ("hold_gait.walk_params", {**HOLD, "walk_params": {}}),
+    ("hold_gait", {**HOLD, "walk": HOLD["params"]}),
 ])
 def test_malformed_hold_gait_is_rejected_naming_the_field(tmp_path, field, gait):
     with pytest.raises(TableError, match=f"'{field}'"):
@@ -96,6 +102,16 @@ def test_hold_gait_of_other_parameters_is_rejected_naming_the_field():
     from aibojax.motion.skills import hold_gait_arrays
     with pytest.raises(ValueError, match="'hold_gait.params'"):
         hold_gait_arrays(_table(name="grab", kind="grab", hold_gait=HOLD))
+
+
+def test_hold_walk_of_other_parameters_is_rejected_naming_the_field():
+    from aibojax.motion.skills import hold_walk_array
+    from aibojax.motion.walk import DEFAULT_VECTOR, PARAM_NAMES
+    full = dict(zip(PARAM_NAMES, DEFAULT_VECTOR.tolist(), strict=True))
+    grab = _table(name="grab", kind="grab", hold_gait={"params": full, "irc_m": [0.2, 0.0],
+                                                        "walk_params": HOLD["params"]})
+    with pytest.raises(ValueError, match="'hold_gait.walk_params'"):
+        hold_walk_array(grab)
 
 
 def test_tampered_checksum_is_rejected(tmp_path):
