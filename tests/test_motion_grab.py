@@ -8,8 +8,9 @@ seeds 0-20); Impossibles 2007 report, section 6.1.2.
   and the ball stays within 10 cm of the chin from the end of the grab until the half
   turn in >= 80% of 64 worlds.
 * Walk: a command to own the ball and walk ahead at full speed plays the grab, then walks
-  with the learned hold walk; the body covers WALK_DISTANCE within 3.5 s with the ball
-  within 10 cm of the chin all the way in >= 80% of 16 worlds.
+  with the learned hold walk (about 0.13 m/s); the body covers 1 m within 8.5 s with the
+  ball within 10 cm of the chin all the way in >= 80% of 32 worlds (the learner walked
+  7 s).
 """
 
 import numpy as np
@@ -20,8 +21,9 @@ from aibojax.sim.scene import build_scene
 from aibojax.sim.skill_eval import hold_turn, hold_walk, place_robot_behind_ball
 
 WORLDS = 64
-WALK_WORLDS = 16
-WALK_DISTANCE = 0.4  # m
+WALK_WORLDS = 32
+WALK_DISTANCE = 1.0  # m
+WALK_FRAMES = round(9.0 / 0.008)  # the grab (0.5 s), then 8.5 s walking
 
 
 def _worlds(scene, count):
@@ -44,7 +46,8 @@ def test_walk_ahead_holding_the_ball():
     scene = build_scene(1)
     ctl = MotionController(sk.SkillBank.load())
     assert ctl.bank.hold_walk_params is not None  # the learned hold walk is shipped
-    out = hold_walk(scene, ctl, _worlds(scene, WALK_WORLDS), reach=0.10)
+    out = hold_walk(scene, ctl, _worlds(scene, WALK_WORLDS), reach=0.10,
+                    frames=WALK_FRAMES)
     ok = out.kept(WALK_DISTANCE)
     print(f"grab and walk: {ok.mean():.2f} of {WALK_WORLDS} kept the ball over "
           f"{WALK_DISTANCE} m; walked {np.median(out.distance):.2f} m in {out.seconds:.1f} s "

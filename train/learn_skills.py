@@ -12,8 +12,8 @@ samples ``--samples`` tables around it, then runs ``--iterations`` policy-gradie
 of ``--policies`` perturbations, each candidate scored in ``--worlds`` randomized worlds
 (``aibojax.learn.kick``, ``aibojax.learn.getup``, ``aibojax.learn.hold``: the grab's hold
 gait, the ellipse of the turn holding the ball; ``grab_walk``: its hold walk, the ellipse
-of the walk ahead holding the ball, searched after the turn). ``kick_right`` is written as the learned
-left kick mirrored. The search log goes to ``--log`` (JSON).
+of the walk ahead holding the ball, searched after the turn). ``kick_right`` is written as
+the learned left kick mirrored. The search log goes to ``--log`` (JSON).
 """
 
 from __future__ import annotations

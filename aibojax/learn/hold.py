@@ -34,8 +34,13 @@ from aibojax.motion import skills as sk
 from aibojax.motion import walk
 from aibojax.motion.controller import MotionController
 from aibojax.sim.scene import Scene
-from aibojax.sim.skill_eval import (HoldTurn, HoldWalk, hold_turn, hold_walk,
-                                    place_robot_behind_ball)
+from aibojax.sim.skill_eval import (
+    HoldTurn,
+    HoldWalk,
+    hold_turn,
+    hold_walk,
+    place_robot_behind_ball,
+)
 
 CHIN_WEIGHT = 3.0  # per metre of the ball's largest distance from the chin
 CHIN_CAP = 0.3  # m: a ball farther away is lost anyway

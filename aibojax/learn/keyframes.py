@@ -44,8 +44,8 @@ class Entry:
     ``(TIME,)``: the seconds from keyframe ``keyframe - 1`` to it, or ``(HOLD, name)``: a
     grab table's hold-gait ellipse parameter ``name`` or ``"irc_x"``/``"irc_y"`` (its
     rotation centre; ``keyframe`` unused), or ``(HOLD_WALK, name)``: its hold walk's
-    ellipse parameter ``name`` (``hold_gait.walk_params``). ``lower``/``upper`` bound it, ``epsilon`` is
-    its policy-gradient perturbation."""
+    ellipse parameter ``name`` (``hold_gait.walk_params``). ``lower``/``upper`` bound it,
+    ``epsilon`` is its policy-gradient perturbation."""
 
     keyframe: int
     joints: tuple[str, ...]

@@ -286,7 +286,7 @@ def hold_turn(scene: Scene, controller: MotionController, qpos: np.ndarray,
     return HoldTurn(turned.any(1), half_turn, gained.max(1), chin_max)
 
 
-HOLD_WALK_SECONDS = 4.0  # the grab, then 3.5 s walking straight ahead holding the ball
+HOLD_WALK_SECONDS = 7.5  # the grab, then 7 s walking straight ahead holding the ball
 
 
 @dataclasses.dataclass(frozen=True)
