@@ -12,7 +12,9 @@ Chromium (software WebGL, as on a machine without a GPU) and counts over ``--sec
 - ``camera_hz``: changes per second of the selected robot's camera image (the debug panel,
   which updates slower by design);
 - on the server: ``app_hz`` (the client's panel updates), ``sim_speed`` (simulated over
-  wall seconds) and the CPU cores used by the Python process and by Chromium.
+  wall seconds), the messages viser queued for the page per second (``gui_msgs_hz``:
+  widget updates, ``scene_msgs_hz``: 3D node updates) and the CPU cores used by the
+  Python process and by Chromium.
 
 The machine is shared: the load average is recorded with each row. Rows for
 ``--viewports`` and ``--queries`` (the 3D view's pixels dominate software rendering).
@@ -24,6 +26,7 @@ The machine is shared: the load average is recorded with each row. Rows for
 from __future__ import annotations
 
 import argparse
+import collections
 import itertools
 import os
 import shutil
@@ -80,6 +83,9 @@ def _parse_args(argv):
                     or shutil.which("chromium") or shutil.which("chromium-browser"))
     ap.add_argument("--browser-args", default="",
                     help="extra Chromium switches, space-separated")
+    ap.add_argument("--trace", default=None,
+                    help="record a Chromium trace of each measurement to PATH-<row>.json "
+                    "and print where each thread's time went")
     ap.add_argument("--out", default=None, help="JSON result path")
     return ap.parse_args(argv)
 
@@ -117,15 +123,34 @@ def _children(pid: int) -> list[int]:
     return out
 
 
-def measure(page, running, seconds: float) -> dict:
+def count_messages(server) -> collections.Counter:
+    """A counter, by message class, of what the viser ``server`` queues for its pages
+    from now on (its queue is wrapped; the messages pass unchanged)."""
+    counts = collections.Counter()
+    ws = server._websock_server  # viser keeps its websocket server private
+    queue = ws.queue_message
+
+    def counted(message):
+        counts[type(message).__name__] += 1
+        queue(message)
+
+    ws.queue_message = counted
+    return counts
+
+
+def measure(page, running, seconds: float, messages: collections.Counter) -> dict:
     session, app = running.session, running.app
     me, kids = os.getpid(), _children(os.getpid())
+    m0 = messages.copy()
     f0, a0, t0 = session.frame_count, app.updates, time.perf_counter()
     cpu_py, cpu_browser = _cpu([me]), _cpu(kids)
     row = page.evaluate(MEASURE, seconds)
     dt = time.perf_counter() - t0
+    sent = messages - m0
+    gui = sum(v for k, v in sent.items() if k.startswith("Gui"))
     row.update(
         app_hz=(app.updates - a0) / dt,
+        gui_msgs_hz=gui / dt, scene_msgs_hz=(sum(sent.values()) - gui) / dt,
         sim_speed=(session.frame_count - f0) * 0.008 / dt,
         python_cores=(_cpu([me]) - cpu_py) / dt,
         chromium_cores=(_cpu(kids) - cpu_browser) / dt,
@@ -134,6 +159,39 @@ def measure(page, running, seconds: float) -> dict:
     # CPU per drawn frame does not depend on how busy the shared machine is.
     row["chromium_ms_per_frame"] = 1000 * row["chromium_cores"] / max(row["view_fps"], 1e-9)
     return row
+
+
+TRACE_CATEGORIES = ["devtools.timeline", "disabled-by-default-devtools.timeline", "v8",
+                    "blink", "cc", "gpu", "viz", "toplevel"]
+
+
+def trace_summary(path: str, top: int = 16) -> list[dict]:
+    """Where Chromium's time went in a trace file: per (process, thread, event name),
+    wall and thread-CPU milliseconds per second of trace of its complete events. Nested
+    events count in each of their parents too; a thread's busy time is its
+    ``ThreadControllerImpl::RunTask`` row."""
+    import collections
+    import json
+
+    with open(path) as f:
+        events = json.load(f)["traceEvents"]
+    names = {}
+    for e in events:
+        if e.get("ph") == "M" and e.get("name") in ("thread_name", "process_name"):
+            names[(e["name"][0], e["pid"], e.get("tid"))] = e["args"]["name"]
+    totals, cpu = collections.Counter(), collections.Counter()
+    stamps = [e["ts"] for e in events if e.get("ph") == "X" and "dur" in e]
+    seconds = (max(stamps) - min(stamps)) / 1e6
+    for e in events:
+        if e.get("ph") == "X" and "dur" in e:
+            thread = (f"{names.get(('p', e['pid'], e.get('tid')), '')}"
+                      f"{names.get(('p', e['pid'], None), e['pid'])}/"
+                      f"{names.get(('t', e['pid'], e['tid']), e['tid'])}")
+            totals[(thread, e["name"])] += e["dur"] / 1000.0
+            cpu[(thread, e["name"])] += e.get("tdur", 0) / 1000.0
+    return [{"thread": t, "event": n, "wall_ms_per_s": ms / seconds,
+             "cpu_ms_per_s": cpu[(t, n)] / seconds}
+            for (t, n), ms in cpu.most_common(top)]
 
 
 def main(argv=None) -> None:
@@ -160,6 +218,7 @@ def main(argv=None) -> None:
     running = Running(session, b"bench-controller-secret-0123456789", port=_free_port(),
                       scene_dir=os.devnull)
     rows = []
+    messages = count_messages(running.app.server)
     try:
         with sync_api.sync_playwright() as pw:
             browser = pw.chromium.launch(
@@ -176,10 +235,19 @@ def main(argv=None) -> None:
                 # The Robot tab: the 3D view, the robot's telemetry and its camera panel.
                 page.get_by_role("tab", name="Robot").click(force=True)
                 time.sleep(args.warmup)
+                trace = None
+                if args.trace:
+                    trace = f"{args.trace}-{len(rows)}.json"
+                    browser.start_tracing(page=page, path=trace,
+                                          categories=TRACE_CATEGORIES)
                 row = {"viewport": vp, "query": query or "-", "robots": args.robots,
                        "localizer": args.localizer,
                        "vision": args.vision, "browser_args": args.browser_args or "-",
-                       **measure(page, running, args.seconds)}
+                       **measure(page, running, args.seconds, messages)}
+                if trace:
+                    browser.stop_tracing()
+                    print_table(trace_summary(trace),
+                                ["thread", "event", "wall_ms_per_s", "cpu_ms_per_s"])
                 rows.append(row)
                 print(f"{vp}: {row}", file=sys.stderr, flush=True)
                 page.close()
@@ -187,7 +255,8 @@ def main(argv=None) -> None:
     finally:
         running.close()
     columns = ["viewport", "query", "browser_args", "robots", "localizer", "page_fps",
-               "view_fps", "telemetry_hz", "camera_hz", "app_hz", "sim_speed", "python_cores",
+               "view_fps", "telemetry_hz", "camera_hz", "app_hz", "gui_msgs_hz",
+               "scene_msgs_hz", "sim_speed", "python_cores",
                "chromium_cores",
                "chromium_ms_per_frame", "load_avg"]
     print_table(rows, columns)

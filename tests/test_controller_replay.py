@@ -1,6 +1,8 @@
-"""Recorded physics matches in the controller: telemetry read back from a replay file
-equals the records, and the replay clock plays, steps and seeks within the file."""
+"""Recordings in the controller: telemetry read back from a physics match replay, an
+abstract match trace and a scenario trace equals what was written, and the replay clock
+plays, steps and seeks within the file."""
 
+import jax
 import numpy as np
 import pytest
 
@@ -80,3 +82,62 @@ def test_bad_file_names_the_problem(tmp_path):
     np.savez(bad, time=np.zeros(3))
     with pytest.raises(TableError, match="header"):
         load_recording(bad)
+
+
+def test_abstract_match_trace_round_trip(tmp_path):
+    from aibojax.controller.recording import save_abstract_trace
+    from aibojax.match.abstract import Snapshot
+
+    t, r = 12, 8
+    rng = np.random.default_rng(1)
+    snap = Snapshot(ball_xy=rng.uniform(-2, 2, (t, 2)), poses=rng.uniform(-2, 2, (t, r, 3)),
+                    score=np.cumsum(rng.integers(0, 2, (t, 2)), 0),
+                    leds=rng.integers(0, 2, (t, r, 3)).astype(bool))
+    path = tmp_path / "abstract.npz"
+    save_abstract_trace(path, snap, 0.5, [0] * 4 + [1] * 4, meta={"seed": 3})
+    rec = load_recording(path)
+    assert rec.num_robots == r and rec.header["meta"] == {"seed": 3}
+    np.testing.assert_allclose(rec.times, 0.5 * np.arange(1, t + 1))
+    k = 5
+    st = rec.session_status(k, playing=False, speed=1.0)
+    assert st["score"] == list(snap.score[k]) and st["recording"] == "aibojax.abstract_trace"
+    tel = rec.robot_telemetry(k, 6)
+    np.testing.assert_allclose(tel["pose"], snap.poses[k, 6], rtol=1e-6)
+    np.testing.assert_allclose(tel["ball"][:2], snap.ball_xy[k], rtol=1e-6)
+    assert tel["leds"] == list(snap.leds[k, 6]) and tel["team"] == "blue"
+    # What the abstract match does not keep is None, not made up.
+    assert tel["belief"] == [None] * 3 and tel["command"] is None and tel["role"] is None
+    # Wrong shapes are refused, naming the field.
+    with pytest.raises(ValueError, match="poses"):
+        save_abstract_trace(path, snap.replace(poses=snap.poses[:, :7]), 0.5, [0] * 8)
+
+
+def test_scenario_trace_plays_a_chosen_world(tmp_path):
+    from aibojax.localization.observation import empty_percepts
+    from aibojax.sim import scenarios as sc
+
+    w, t = 2, 6
+    rng = np.random.default_rng(2)
+    goal = np.zeros((w, t), np.int32)
+    goal[1, 3] = 1
+    trace = sc.Trace(pose=rng.normal(size=(w, t, 3)), estimate=rng.normal(size=(w, t, 3)),
+                     ball=rng.normal(size=(w, t, 3)), lost=rng.random((w, t)) > 0.5,
+                     sensing=rng.random((w, t)) > 0.5, ball_seen=rng.random((w, t)) > 0.5,
+                     ball_visible=rng.random((w, t)), holding=np.zeros((w, t), bool),
+                     goal=goal, odometry=np.zeros((w, t, 3)),
+                     seen=jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (w, t) + x.shape),
+                                       empty_percepts()))
+    path = tmp_path / "striker_trace.npz"
+    sc.save_trace(path, trace)
+    rec = load_recording(f"{path}#1")
+    assert rec.num_robots == 1 and len(rec.times) == t
+    for k in range(t):
+        tel = rec.robot_telemetry(k, 0)
+        np.testing.assert_allclose(tel["pose"], trace.pose[1, k])
+        np.testing.assert_allclose(tel["belief"], trace.estimate[1, k])
+        assert tel["lost"] == trace.lost[1, k] and tel["ball_seen"] == trace.ball_seen[1, k]
+        assert rec.session_status(k, False, 1.0)["score"] == [int(k >= 3), 0]
+    np.testing.assert_allclose(load_recording(path).robot_telemetry(0, 0)["pose"],
+                               trace.pose[0, 0])
+    with pytest.raises(TableError, match="world 2"):
+        load_recording(f"{path}#2")

@@ -46,6 +46,20 @@ from aibojax.vision.render import ROBOT_SIZE, SURFACE_RGB
 
 TEAM_RGB = {"red": (200, 25, 30), "blue": (25, 40, 140)}
 CLASS_RGB = np.vstack([SURFACE_RGB[:8], [[0, 0, 0]]]).astype(np.uint8)  # by ColorClass
+# The 3D poses follow the telemetry (25 Hz); text is read, not watched: 5 Hz. Every
+# update redraws part of the page, which costs tens of ms of CPU without a GPU.
+POSE_PERIOD = 0.04  # s
+TEXT_PERIOD = 0.2  # s
+
+
+def _num(v, fmt: str) -> str:
+    """``v`` formatted, or "n/a" for a value the source does not have (None)."""
+    return "n/a" if v is None else format(v, fmt)
+
+
+def _rounded(values) -> tuple:
+    """Coordinates (m or rad) rounded to a thousandth, as sent to the page."""
+    return tuple(round(float(v), 3) for v in values)
 
 
 def _yaw_wxyz(yaw: float) -> tuple:
@@ -402,14 +416,18 @@ class ControllerApp:
 
     def _loop(self) -> None:
         last_sub, last_debug_seq, frames, t0 = time.time(), None, 0, time.time()
-        last = time.perf_counter()
+        last = next_text = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
             if (replay := self.replay) is not None:
                 replay.advance(now - last)
             last = now
             try:
-                self._update_scene()
+                if (st := self.session()) is not None:
+                    self._update_scene(st)
+                    if now >= next_text:
+                        self._update_text(st)
+                        next_text = now + TEXT_PERIOD
                 dbg = self.client.view.latest.get((self.selected, P.DEBUG))
                 if replay is None and dbg is not None and dbg.seq != last_debug_seq:
                     last_debug_seq = dbg.seq
@@ -425,16 +443,14 @@ class ControllerApp:
             self.updates += 1
             if time.time() - t0 > 1.0:
                 self.fps, frames, t0 = frames / (time.time() - t0), 0, time.time()
-            self._stop.wait(0.04)
+            self._stop.wait(POSE_PERIOD)
 
-    def _update_scene(self) -> None:
-        st = self.session()
-        if st is None:
-            return
+    def _update_scene(self, st: dict) -> None:
+        """Move the robots, their beliefs and the ball to the newest telemetry. Poses are
+        rounded to a millimetre and a milliradian, so that nodes which did not move send
+        nothing (viser drops assignments of an unchanged value); all moves of one update
+        go to the page as one batch."""
         n = int(st["robots"])
-        names = tuple(f"robot {i}" for i in range(n))
-        if self.robot_pick.options != names:
-            self.robot_pick.options = names
         for i in list(self.robots):
             tel = self.telemetry(i)
             if i >= n or (tel and tel["team"] != self.robots[i]["team"]):
@@ -450,14 +466,14 @@ class ControllerApp:
                 if i not in self.robots:
                     self.robots[i] = self._robot_nodes(i, tel["team"])
                 nodes = self.robots[i]
-                x, y, yaw = tel["pose"]
+                x, y, yaw = _rounded(tel["pose"])
                 nodes["body"].position = (x, y, ROBOT_SIZE[2] / 2)
                 nodes["body"].wxyz = _yaw_wxyz(yaw)
                 nodes["label"].position = (x, y, ROBOT_SIZE[2] + 0.1)
                 has_belief = None not in tel["belief"]
                 nodes["ghost"].visible = nodes["arrow"].visible = has_belief
                 if has_belief:  # hidden nodes are not updated: fewer messages to the page
-                    bx, by, byaw = tel["belief"]
+                    bx, by, byaw = _rounded(tel["belief"])
                     nodes["ghost"].position = (bx, by, ROBOT_SIZE[2] / 2)
                     nodes["ghost"].wxyz = _yaw_wxyz(byaw)
                     nodes["arrow"].points = np.array(
@@ -466,16 +482,26 @@ class ControllerApp:
                         np.float32)
                 ball = tel["ball"]
             if ball is not None:
-                self.ball.position = tuple(ball)
+                self.ball.position = _rounded(ball)
+
+    def _update_text(self, st: dict) -> None:
+        """The widgets that people read rather than watch (text, the robot list, the time
+        slider's range): at ``1 / TEXT_PERIOD`` Hz, each sent only when it changed."""
+        n = int(st["robots"])
+        names = tuple(f"robot {i}" for i in range(n))
+        if self.robot_pick.options != names:
+            self.robot_pick.options = names
         hist_end = self.sim_time()
         if self.replay is None:
             self.slider.min = round(st["history_start"], 2)
             self.slider.max = round(max(hist_end, st["history_start"] + 0.04), 2)
         elif self.replay.playing:
             self.slider.value = round(self.replay.time, 2)
+        ball = (self.telemetry(0) or {}).get("ball")
         c = self.client.view.counters
-        self.session_md.content = (f"**replay** `{st['replay']}`, score {st['score'][0]}:"
-                                   f"{st['score'][1]}, half {st['half'] + 1}  \n"
+        self.session_md.content = (f"**replay** `{st['replay']}` ({st['recording']}), "
+                                   f"score {st['score'][0]}:{st['score'][1]}, "
+                                   f"half {st['half'] + 1}  \n"
                                    if "replay" in st else "") + (
             f"**{'playing' if st['playing'] else 'paused'}** at {st['speed']:.2f}x, "
             f"sim time {hist_end:.2f} s, {st['frames']} frames, {n} robots  \n"
@@ -492,25 +518,40 @@ class ControllerApp:
     def _robot_text(self, t: dict) -> None:
         c = t["command"]
         u = t["uncertainty"]
-        leds = "n/a (no team communication in the scripted loop)" if t["leds"] is None else \
-            " ".join("●" if on else "○" for on in t["leds"])
+        leds = "n/a (no team communication between the live robots)" if t["leds"] is None \
+            else " ".join("●" if on else "○" for on in t["leds"])
+        wm, rel = t.get("world_model"), t["reliability"]
+        if wm:
+            wm_text = ", ".join(f"{k} ({v[0]:+.2f}, {v[1]:+.2f}) r {v[2]:.2f}"
+                                for k, v in wm.items())
+        elif rel.get("ball") is not None:  # a match replay keeps the ball's reliability
+            wm_text = f"ball reliability {rel['ball']:.2f}"
+        else:
+            wm_text = "n/a"
+        command = "n/a" if c is None else (
+            f"direction {c['direction']:+.2f} rad, speed {c['speed']:.2f}, turn "
+            f"{c['turn']:+.2f}, head pan {_num(c['head_pan'], '+.2f')}, kick {c['kick']}")
+        state = (f"  \nlost: {'yes' if t['lost'] else 'no'}, asks for sensing: "
+                 f"{'yes' if t['sensing'] else 'no'}, ball seen: "
+                 f"{'yes' if t['ball_seen'] else 'no'}, landmarks seen: "
+                 f"{_num(t['landmarks_seen'], 'd')}"
+                 if "lost" in t else "")
         self.robot_md.content = (
             f"### robot {self.selected} ({t['team']})\n"
-            f"strategy **{t['strategy']}**, role {t['role']} (reads {t['reads']})  \n"
+            f"strategy **{t['strategy']}**, role {t['role'] or 'n/a'} (reads {t['reads']})  \n"
             f"true pose ({t['pose'][0]:+.3f}, {t['pose'][1]:+.3f}, {t['pose'][2]:+.2f})  \n"
             f"belief pose {self._belief_text(t['belief'], u)}, reliability "
-            f"{t['reliability']['pose']:.2f}  \n"
-            f"ball (true) ({t['ball'][0]:+.3f}, {t['ball'][1]:+.3f}); ball belief: "
-            f"{'n/a (no world model yet)' if t['ball_belief'] is None else t['ball_belief']}  \n"
-            f"command: direction {c['direction']:+.2f} rad, speed {c['speed']:.2f}, turn "
-            f"{c['turn']:+.2f}, head pan {c['head_pan']:+.2f}, kick {c['kick']}  \n"
+            f"{_num(rel['pose'], '.2f')}  \n"
+            f"ball (true) ({t['ball'][0]:+.3f}, {t['ball'][1]:+.3f})  \n"
+            f"world model: {wm_text}{state}  \n"
+            f"command: {command}  \n"
             f"skill request: {t['skill_request'] or '-'}  \n"
             f"LEDs: {leds}; links: {t['links'] if t['links'] is not None else 'n/a'}")
 
     @staticmethod
     def _belief_text(b, u) -> str:
         if None in b:
-            return "n/a (localization off)"
+            return "n/a"
         if min(u) < 0:  # a recording keeps the estimate, not its spread
             return f"({b[0]:+.3f}, {b[1]:+.3f}, {b[2]:+.2f})"
         return (f"({b[0]:+.3f}, {b[1]:+.3f}, {b[2]:+.2f}) ± ({u[0]:.2f}, {u[1]:.2f}, "

@@ -28,8 +28,11 @@ from aibojax.io.common import TableError, read_json_document, write_json_documen
 FORMAT = "aibojax-scene"
 SCHEMA_VERSION = 1
 TEAMS = ("red", "blue")
-# Scripted stand-ins for the closed-loop agent (``aibojax.controller.agents``).
-STRATEGIES = ("chase", "stand", "circle", "remote")
+# Scripted stand-ins that read the true state (``aibojax.controller.agents``), and the
+# player's strategies, which run the closed loop (``aibojax.controller.loop_agents``).
+SCRIPTED_STRATEGIES = ("chase", "stand", "circle", "remote")
+PLAYER_STRATEGIES = ("fuzzy_tsd", "all_attack", "all_defence", "random")
+STRATEGIES = SCRIPTED_STRATEGIES + PLAYER_STRATEGIES
 MAX_ROBOTS = 8
 
 

@@ -1,19 +1,26 @@
 """The live session: one world of 1-8 robots and a ball, stepping in real time on the CPU.
 
-``Session`` owns the C MuJoCo world (``aibojax.controller.world``), one agent per robot
-(``aibojax.controller.agents``; scripted until the closed loop exists) and one localizer
-per robot (``aibojax.localization.make_localizer``, vmapped over robots) fed with
-simulated landmark observations from the true pose and odometry from the true motion
+``Session`` owns the C MuJoCo world (``aibojax.controller.world``) and one agent per
+robot. A robot with a player strategy (``loop_agents.PLAYER_STRATEGIES``) runs the
+closed loop (``aibojax.controller.loop_agents``: its own camera, vision, localization,
+world model and decision); the scripted ones (``aibojax.controller.agents``) read the
+true state, walk with the elliptical walk, and have one localizer each
+(``aibojax.localization.make_localizer``, vmapped over robots) fed with simulated
+landmark observations from the true pose and odometry from the true motion
 (Impossibles 2007 report, section 9.2.2.4: the simulator's motion & localization
-subsystem). It can be paused, stepped frame by frame, run faster or slower than real
-time, and rewound: a ring buffer keeps a snapshot every ``SNAPSHOT_FRAMES`` frames of
-the last ``history_s`` seconds, and ``seek`` restores one (the future is dropped).
+subsystem). While any robot runs the closed loop, the whole world steps by camera
+frames of the loop and the scripted robots walk with its motion controller. It can be
+paused, stepped frame by frame, run faster or slower than real time, and rewound: a
+ring buffer keeps a snapshot every ``SNAPSHOT_FRAMES`` frames of the last ``history_s``
+seconds, and ``seek`` restores one (the future is dropped).
 
 Commands arrive from other threads through ``submit`` and are applied at the start of
 the next frame, so the world is only touched by the thread that steps it.
 
 The selected robot's debug view (``debug_frame``): its camera image rendered by the
-synthetic camera (``aibojax.vision.render``) from its true camera pose, the vision
+synthetic camera (``aibojax.vision.render``) from its true camera pose (for a
+closed-loop robot: the renderer and colour tables of its tick, drawn again, not the very
+frame it saw), the vision
 pipeline's stages on it (``aibojax.vision.pipeline``: colour classes, blobs, lines,
 recognised objects) when colour tables are loaded, and its localization densities.
 """
@@ -32,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax.controller import agents as A
+from aibojax.controller import loop_agents as L
 from aibojax.controller import protocol as P
 from aibojax.controller.scene import STRATEGIES, SceneSetup, default_scene
 from aibojax.controller.world import SoccerWorld, build_world
@@ -41,6 +49,7 @@ from aibojax.localization.params import LocalizationParams
 from aibojax.motion.walk import DEFAULT_VECTOR, LOWER, PARAM_NAMES, UPPER
 from aibojax.robot import constants as C
 from aibojax.sim.walk_world import leg_max_step
+from aibojax.strategy.tsd import ROLE_NAMES
 
 DECIDE_FRAMES = 5  # agents decide every 5 control frames (25 Hz, near the camera's 30)
 LOC_FRAMES = 10  # localization update every 10 control frames (12.5 Hz)
@@ -56,6 +65,7 @@ class Snapshot:
     state: tuple
     loc_state: object
     telemetry: list[dict]
+    loop_state: object = None  # the closed loop's LoopState, if it runs
 
 
 class Session:
@@ -64,9 +74,11 @@ class Session:
 
     def __init__(self, scene: SceneSetup | None = None, localizer: str | None = "mcl",
                  localizer_size: int = 256, seed: int = 0, history_s: float = 180.0,
-                 tables=None):
+                 tables=None, loop_localization: str = "plpdl"):
         self.scene = scene or default_scene(4)
         self.tables = tables
+        self.loop_localization = loop_localization
+        self.loop: L.LoopRobots | None = None
         self.key = jax.random.key(seed)
         # localizer None: no localization (estimates NaN), e.g. for quick UI checks.
         self.loc = make_localizer(localizer, localizer_size) if localizer else None
@@ -94,6 +106,9 @@ class Session:
             self.world: SoccerWorld = build_world(scene)
             n = self.world.num_robots
             self.agents = [A.ScriptedAgent(r.strategy) for r in scene.robots]
+            self.loop = None
+            if any(r.strategy in L.PLAYER_STRATEGIES for r in scene.robots):
+                self._start_loop()
             self.walk_params = np.tile(np.asarray(DEFAULT_VECTOR, np.float64), (n, 1))
             self.legs = np.tile(self.world.stand_ctrl[:12], (n, 1))
             self.head = np.tile(self.world.stand_ctrl[12:15], (n, 1))
@@ -110,6 +125,17 @@ class Session:
             self._update_estimates()
             self.telemetry = [self._robot_telemetry(i) for i in range(n)]
             self._snapshot()
+
+    def _start_loop(self) -> None:
+        """Run the closed loop from the world's current state (compiles on first use)."""
+        if self.tables is None:  # the robots' vision needs colour tables
+            from aibojax.vision.default_tables import load_default_tables
+
+            self.tables = load_default_tables()
+        self.key, k = jax.random.split(self.key)
+        self.loop = L.LoopRobots(self.world.data, self.world.teams,
+                                 [a.strategy for a in self.agents], self.tables, k,
+                                 self.loop_localization)
 
     def _build_loc_fns(self) -> None:
         loc, params, sim = self.loc, self.loc_params, self.sensor_sim
@@ -139,6 +165,8 @@ class Session:
         """Compile the localization step and the debug render now, so that the first
         frames after Play do not stall for the compile (the results are dropped)."""
         self.debug_frame(0)
+        if self.loop is not None:
+            self.loop.estimates()
         if self.loc is not None:
             n = self.world.num_robots
             poses = jnp.asarray(self.world.robot_poses(), jnp.float32)
@@ -170,6 +198,8 @@ class Session:
                 self.world.set_robot_pose(r, p["x"], p["y"], p["yaw"])
                 self.legs[r] = self.world.stand_ctrl[:12]
                 self.plan_index = DECIDE_FRAMES
+                if self.loop is not None:
+                    self.loop.after_teleport()
             self._refresh_telemetry()
             return
         if r >= self.world.num_robots:
@@ -180,6 +210,10 @@ class Session:
             agent.remote = A.make_command(p["direction"], p["speed"], p["turn"])
         elif cmd.kind == "strategy" and p["name"] in STRATEGIES:
             agent.strategy = p["name"]
+            if self.loop is not None:
+                self.loop.set_strategy(r, p["name"])
+            elif p["name"] in L.PLAYER_STRATEGIES:
+                self._start_loop()
         elif cmd.kind == "head":
             agent.head_override = p["pan"]
             lo, hi = self.world.model.actuator_ctrlrange[self.world.ctrl_adr[r] + 12]
@@ -224,9 +258,12 @@ class Session:
 
     # --- stepping ---------------------------------------------------------------------
 
-    def frame(self) -> None:
+    def frame(self) -> int:
         """One 8 ms control frame: agents decide every ``DECIDE_FRAMES`` frames (motion
-        targets for those frames in one call), then physics and localization."""
+        targets for those frames in one call), then physics and localization; or, while
+        the closed loop runs, one camera frame of it. Returns the control frames run."""
+        if self.loop is not None:
+            return self._loop_frame()
         w = self.world
         if self.plan_index >= DECIDE_FRAMES:
             self._decide()
@@ -241,8 +278,32 @@ class Session:
         if self.frame_count % SNAPSHOT_FRAMES == 0:
             self._refresh_telemetry()
             self._snapshot()
+        return 1
 
-    def _decide(self) -> None:
+    def _loop_frame(self) -> int:
+        """One camera frame of the closed loop (``loop_agents.LoopRobots.frame``); the
+        scripted robots' commands go through its motion controller."""
+        scripted = self._scripted_commands()
+        self.loop.frame(self.world.data, scripted)
+        self.commands_now = self.loop.commands()
+        for i in range(self.world.num_robots):
+            if self.loop.closed_loop(i):
+                role = int(self.commands_now[i].role)
+                self.agent_telemetry[i] = {
+                    "role": ROLE_NAMES[role] if 0 <= role < len(ROLE_NAMES) else str(role),
+                    "reads": "its camera, joints and odometry"}
+        for _ in range(L.loop.MOTION_FRAMES):
+            self.frame_count += 1
+            if self.loc is not None and self.frame_count % LOC_FRAMES == 0:
+                self._localize()
+            if self.frame_count % SNAPSHOT_FRAMES == 0:
+                self._update_estimates()
+                self._refresh_telemetry()
+                self._snapshot()
+        return L.loop.MOTION_FRAMES
+
+    def _scripted_commands(self) -> list:
+        """Every robot's scripted agent's command now (its telemetry kept)."""
         w = self.world
         poses, ball = w.robot_poses(), w.ball()
         cmds = []
@@ -251,6 +312,11 @@ class Session:
             cmd, tel = agent.tick(s)
             cmds.append(cmd)
             self.agent_telemetry[i] = tel
+        return cmds
+
+    def _decide(self) -> None:
+        w = self.world
+        cmds = self._scripted_commands()
         self.commands_now = cmds
         times = w.data.time + C.CONTROL_DT * np.arange(DECIDE_FRAMES)
         self.planned_legs = A.motion_targets(self.walk_params, cmds, times)
@@ -273,12 +339,18 @@ class Session:
         self._update_estimates()
 
     def _update_estimates(self) -> None:
+        """Each robot's pose estimate and spread: the closed loop's own localization, or
+        the session's localizer for scripted robots (NaN without one)."""
+        n = self.world.num_robots
         if self.loc is None:
-            n = self.world.num_robots
             self.estimates, self.uncertainty = np.full((n, 3), np.nan), np.full((n, 3), np.inf)
-            return
-        est, unc = self._loc_estimate(self.loc_state)
-        self.estimates, self.uncertainty = np.asarray(est, np.float64), np.asarray(unc)
+        else:
+            est, unc = self._loc_estimate(self.loc_state)
+            self.estimates, self.uncertainty = np.asarray(est, np.float64), np.asarray(unc)
+        if self.loop is not None:
+            est, unc = self.loop.estimates()
+            mine = np.array([self.loop.closed_loop(i) for i in range(n)])
+            self.estimates[mine], self.uncertainty[mine] = est[mine], unc[mine]
 
     def _refresh_telemetry(self) -> None:
         with self.lock:
@@ -286,7 +358,8 @@ class Session:
 
     def _snapshot(self) -> None:
         self.history.append(Snapshot(self.world.data.time, self.world.get_state(),
-                                     self.loc_state, self.telemetry))
+                                     self.loc_state, self.telemetry,
+                                     self.loop.state if self.loop else None))
 
     def seek(self, index: int) -> None:
         """Pause and restore ring-buffer snapshot ``index`` (0 = oldest); later ones go."""
@@ -298,6 +371,8 @@ class Session:
             snap = snaps[int(np.clip(index, 0, len(snaps) - 1))]
             self.world.set_state(snap.state)
             self.loc_state = snap.loc_state
+            if self.loop is not None and snap.loop_state is not None:
+                self.loop.state = snap.loop_state
             self.history = collections.deque(snaps[: snaps.index(snap) + 1],
                                              maxlen=self.history.maxlen)
             self.legs = np.array([snap.state[3][c : c + 12] for c in self.world.ctrl_adr])
@@ -322,11 +397,12 @@ class Session:
             n = min(n, 25)  # never more than 0.2 s at once: a slow CPU falls behind instead
         n += self.steps_pending
         self.steps_pending = 0
-        for _ in range(n):
-            self.frame()
+        done = 0
+        while done < n:
+            done += self.frame()
         if n and self.frame_count % SNAPSHOT_FRAMES:
             self._refresh_telemetry()
-        return n
+        return done
 
     # --- telemetry --------------------------------------------------------------------
 
@@ -335,6 +411,7 @@ class Session:
         ball = self.world.ball()
         c = self.commands_now[i]
         tel = self.agent_telemetry[i]
+        view = self.loop.robot_view(i) if self.loop is not None else {}
         return {
             "pose": [float(v) for v in pose],
             "height": float(self.world.robot_heights()[i]),
@@ -342,7 +419,7 @@ class Session:
             "uncertainty": [float(v) if np.isfinite(v) else -1.0 for v in self.uncertainty[i]],
             "ball": [float(v) for v in ball[:3]],
             "ball_velocity": [float(v) for v in ball[3:5]],
-            "ball_belief": None,  # no world model in the scripted loop
+            "ball_belief": view.get("ball_belief"),  # scripted robots have no world model
             "command": {"direction": float(c.direction), "speed": float(c.speed),
                         "turn": float(c.turn), "head_pan": float(c.head_pan),
                         "kick": int(c.kick)},
@@ -350,10 +427,13 @@ class Session:
             "strategy": self.agents[i].strategy,
             "team": self.world.teams[i],
             "skill_request": self.skills.get(i, ""),
-            "leds": None,  # no team communication in the scripted loop
+            "leds": None,  # no team communication between the live robots
             "links": None,
-            "reliability": {"pose": _reliability(self.uncertainty[i])},
+            "reliability": view.get("reliability", {"pose": _reliability(self.uncertainty[i])}),
             "reads": tel.get("reads", ""),
+            "closed_loop": bool(view),
+            **{k: view[k] for k in ("world_model", "ball_relative", "lost", "sensing",
+                                    "ball_seen", "landmarks_seen") if k in view},
         }
 
     def session_status(self) -> dict:
@@ -384,11 +464,17 @@ class Session:
     def densities(self, i: int) -> dict:
         """Localization marginals of robot ``i`` over x, y (m) and theta (rad), each
         ``DENSITY_BINS`` values on [lo, hi]: PLPDL's own piecewise-linear densities, or a
-        weighted histogram of MCL's particles (Markov grids are not shown)."""
-        if self.loc is None:
+        weighted histogram of MCL's particles (Markov grids are not shown). A closed-loop
+        robot's are its own localizer's."""
+        if self.loop is not None and self.loop.closed_loop(i):
+            loc, st = self.loop.c.world.agent.localizer, self.loop.localizer_state(i)
+        elif self.loc is not None:
+            loc, st = self.loc, jax.tree.map(lambda a: np.asarray(a[i]), self.loc_state)
+        else:
             return {}
-        st = jax.tree.map(lambda a: np.asarray(a[i]), self.loc_state)
-        f = self.loc.features
+        if loc is None:  # the oracle
+            return {}
+        f = loc.features
         ranges = {"x": (-float(f.carpet[0]), float(f.carpet[0])),
                   "y": (-float(f.carpet[1]), float(f.carpet[1])), "theta": (-math.pi, math.pi)}
         out = {}
