@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from aibojax.controller import protocol as P
+from aibojax.controller.scene import STRATEGIES
 from aibojax.controller.udp import DEFAULT_PORT, ControllerClient
 
 SECRET_FILE = Path.home() / ".aibojax-controller-secret"
@@ -96,15 +97,20 @@ def run(args) -> None:
     jax.config.update("jax_compilation_cache_dir", str(cache))
     secret = _secret(args, create=True)
     scene = load_scene(args.scene) if args.scene else default_scene(args.robots)
+    if args.strategy:  # every robot plays it (a player strategy runs the closed loop)
+        for r in scene.robots:
+            r.strategy = args.strategy
     print(f"building the world ({len(scene.robots)} robots) and compiling ...", flush=True)
     session = Session(scene, localizer=None if args.localizer == "off" else args.localizer,
                       localizer_size=args.localizer_size, seed=args.seed,
-                      tables=_load_tables(args))
+                      tables=_load_tables(args), loop_localization=args.loop_localization)
     session.playing = args.play
     running = Running(session, secret, args.host, args.udp_port, args.gui_host, args.port,
                       args.scene_dir)
     print(f"AIBO Controller at {running.url} (UDP {running.server.address[0]}:"
           f"{running.server.address[1]}); Ctrl-C stops", flush=True)
+    print(f"without a GPU: open {running.url}/?fixedDpr=0.5 in Chromium started with "
+          "--disable-gpu-compositing (README, AIBO Controller)", flush=True)
     try:
         while True:
             time.sleep(1.0)
@@ -172,6 +178,11 @@ def main(argv=None) -> None:
                    "LUT and distortion tables); default: the shipped assets/vision")
     r.add_argument("--no-vision", action="store_true",
                    help="camera image only, no vision pipeline (starts faster)")
+    r.add_argument("--strategy", choices=STRATEGIES,
+                   help="every robot's strategy; fuzzy_tsd, all_attack, all_defence and "
+                   "random run the closed loop (compiles for minutes on a 2-core CPU)")
+    r.add_argument("--loop-localization", default="plpdl",
+                   help="the closed-loop robots' localization method")
     r.add_argument("--scene-dir", default="scenes")
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--play", action="store_true", help="start playing at once")
