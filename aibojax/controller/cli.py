@@ -104,6 +104,7 @@ def run(args) -> None:
     session = Session(scene, localizer=None if args.localizer == "off" else args.localizer,
                       localizer_size=args.localizer_size, seed=args.seed,
                       tables=_load_tables(args), loop_localization=args.loop_localization)
+    session.warm_up()
     session.playing = args.play
     running = Running(session, secret, args.host, args.udp_port, args.gui_host, args.port,
                       args.scene_dir)

@@ -21,6 +21,7 @@ Compiling the tick for 8 robots takes minutes on a 2-core CPU; it is done once p
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import jax
@@ -162,6 +163,13 @@ class LoopRobots:
             self._phys(data), self.state, lambda s: self.c.tick(s, game, override, mask))
         mujoco.mj_setState(data.model, data, phys[0], self.c.physics.spec)
         mujoco.mj_forward(data.model, data)
+
+    def warm_up(self, data: mujoco.MjData, idle: Command) -> None:
+        """Compile the tick and the motion controller by running one frame on a copy of
+        ``data``; the loop's state is left as it was. ``idle``: a scripted command."""
+        state = self.state
+        self.frame(copy.copy(data), [idle] * len(self.teams))
+        self.state = state
 
     def after_teleport(self) -> None:
         """Placed robots stop: their odometry must not read the jump as a walk."""

@@ -162,10 +162,12 @@ class Session:
         self._loc_estimate = jax.jit(estimate)
 
     def warm_up(self) -> None:
-        """Compile the localization step and the debug render now, so that the first
-        frames after Play do not stall for the compile (the results are dropped)."""
+        """Compile the localization step, the debug render and the closed loop now, so
+        that the first frames after Play do not stall for the compile (the results are
+        dropped)."""
         self.debug_frame(0)
         if self.loop is not None:
+            self.loop.warm_up(self.world.data, A.make_command())
             self.loop.estimates()
         if self.loc is not None:
             n = self.world.num_robots
