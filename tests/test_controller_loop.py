@@ -38,6 +38,10 @@ def test_closed_loop_robot_sees_the_ball_decides_and_switches():
     s = Session(SceneSetup([RobotSetup(-1.0, 0.0, 0.0, "red", "fuzzy_tsd")],
                            BallSetup(0.0, 0.0)), localizer=None)
     assert s.loop is not None and s.loop.closed_loop(0)
+    # Warming up compiles by running a frame on a copy: the world and the loop stay put.
+    state, t0 = s.loop.state, s.world.data.time
+    s.warm_up()
+    assert s.loop.state is state and s.world.data.time == t0
     f0 = s.frame_count
     _step(s, 60)
     assert s.frame_count - f0 == 60  # 15 camera frames of the loop, 4 control frames each

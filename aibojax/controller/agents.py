@@ -1,9 +1,9 @@
 """Per-robot agents of the live session: the ``tick(sensors) -> (command, telemetry)`` seam.
 
-The closed loop of the Impossibles 2007 report (chapter 2: camera -> vision ->
-localization -> world model -> decision -> motion; ``aibojax.agent``) plugs in here as an
-``Agent``; until it is wired, the session runs ``ScriptedAgent``, whose strategies are
-stand-ins that read the true state (never a belief) and say so in their telemetry:
+Robots with a player strategy run the closed loop of the Impossibles 2007 report
+(chapter 2: camera -> vision -> localization -> world model -> decision -> motion) in
+``aibojax.controller.loop_agents``; the others run ``ScriptedAgent``, whose strategies
+are stand-ins that read the true state (never a belief) and say so in their telemetry:
 
 - ``chase``: walk toward the true ball, turning to face it;
 - ``stand``: walk in place;

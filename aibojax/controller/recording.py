@@ -33,13 +33,14 @@ A ``ReplayClock`` plays a recording: pause, play at a speed, step one record, se
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import os
 
 import numpy as np
 
 from aibojax.field import DEFAULT_FIELD
-from aibojax.io.common import TableError, check_header, publish, temp_file_beside
+from aibojax.io.common import TableError, atomic_write_bytes, check_header
 from aibojax.match import replay
 from aibojax.strategy.tsd import ROLE_NAMES
 
@@ -144,13 +145,9 @@ def save_abstract_trace(path: str | os.PathLike, trace, period_s: float, teams,
               "num_robots": len(teams), "teams": teams, "period_s": period_s,
               "meta": meta or {}}
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    tmp = temp_file_beside(path, ".npz")
-    try:
-        np.savez_compressed(tmp, **arrays)
-        publish(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _check_abstract(arrays: dict, num_robots: int, path) -> None:

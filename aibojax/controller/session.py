@@ -274,13 +274,20 @@ class Session:
         self.plan_index += 1
         self.legs = self.legs + np.clip(target - self.legs, -step, step)
         w.step_frame(self.legs, self.head)
+        self._frame_done()
+        return 1
+
+    def _frame_done(self) -> None:
+        """Count one control frame: the scripted robots' localization every
+        ``LOC_FRAMES``, telemetry and a ring-buffer snapshot every ``SNAPSHOT_FRAMES``."""
         self.frame_count += 1
         if self.loc is not None and self.frame_count % LOC_FRAMES == 0:
             self._localize()
         if self.frame_count % SNAPSHOT_FRAMES == 0:
+            if self.loop is not None:
+                self._update_estimates()
             self._refresh_telemetry()
             self._snapshot()
-        return 1
 
     def _loop_frame(self) -> int:
         """One camera frame of the closed loop (``loop_agents.LoopRobots.frame``); the
@@ -295,13 +302,7 @@ class Session:
                     "role": ROLE_NAMES[role] if 0 <= role < len(ROLE_NAMES) else str(role),
                     "reads": "its camera, joints and odometry"}
         for _ in range(L.loop.MOTION_FRAMES):
-            self.frame_count += 1
-            if self.loc is not None and self.frame_count % LOC_FRAMES == 0:
-                self._localize()
-            if self.frame_count % SNAPSHOT_FRAMES == 0:
-                self._update_estimates()
-                self._refresh_telemetry()
-                self._snapshot()
+            self._frame_done()
         return L.loop.MOTION_FRAMES
 
     def _scripted_commands(self) -> list:
