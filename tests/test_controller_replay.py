@@ -2,6 +2,8 @@
 abstract match trace and a scenario trace equals what was written, and the replay clock
 plays, steps and seeks within the file."""
 
+import json
+
 import jax
 import numpy as np
 import pytest
@@ -141,3 +143,45 @@ def test_scenario_trace_plays_a_chosen_world(tmp_path):
                                trace.pose[0, 0])
     with pytest.raises(TableError, match="world 2"):
         load_recording(f"{path}#2")
+
+
+def test_walk_episode_plays_the_walk_c_mujoco_walked(tmp_path):
+    """A walk episode (the forward gait, 1 s, C MuJoCo) read back gives the torso poses of
+    MuJoCo's own state at each record, 25 a second, and no ball."""
+    import mujoco
+
+    from aibojax.learn import walk_outputs
+    from aibojax.motion.walk import DEFAULT_VECTOR
+    from aibojax.sim.walk_world import WalkWorld
+
+    world = WalkWorld.create("fast")
+    path = walk_outputs.write_episode(world, np.asarray(DEFAULT_VECTOR), 0.0, False, 1.0,
+                                      tmp_path / "walk_episode.npz")
+    rec = load_recording(path)
+    assert rec.num_robots == 1 and rec.header["format"] == walk_outputs.EPISODE_FORMAT
+    np.testing.assert_allclose(np.diff(rec.times), 1 / walk_outputs.EPISODE_HZ, atol=1e-9)
+    assert len(rec.times) == walk_outputs.EPISODE_HZ
+    # The last record is the state after the last frame: replay the same controls.
+    model, data, frames = walk_outputs._walk(world, np.asarray(DEFAULT_VECTOR), 0.0, False, 1.0)
+    for _ in frames:
+        pass
+    w, x, y, z = data.qpos[3:7]
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    tel = rec.robot_telemetry(len(rec.times) - 1, 0)
+    np.testing.assert_allclose(tel["pose"], [data.qpos[0], data.qpos[1], yaw], atol=1e-5)
+    assert tel["pose"][0] > 0.05  # it walked forward (0.1 m in its first second)
+    assert tel["ball"] is None and tel["ball_velocity"] is None
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT,
+                             rec.header["joint_names"][0]) >= 0
+
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes())
+    bad = {**arrays, "header": np.frombuffer(json.dumps({**header, "schema_version": 9})
+                                             .encode(), np.uint8)}
+    np.savez(tmp_path / "bad.npz", **bad)
+    with pytest.raises(TableError, match="schema_version"):
+        load_recording(tmp_path / "bad.npz")
+    np.savez(tmp_path / "short.npz", **{**arrays, "pose": arrays["pose"][:, :2]})
+    with pytest.raises(TableError, match="'pose'"):
+        load_recording(tmp_path / "short.npz")

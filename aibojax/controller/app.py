@@ -279,7 +279,7 @@ class ControllerApp:
                 if tel := self.telemetry(i):
                     nodes["gizmo"].position = (*tel["pose"][:2], 0.05)
                     nodes["gizmo"].wxyz = _yaw_wxyz(tel["pose"][2])
-            if tel := self.telemetry(0):
+            if (tel := self.telemetry(0)) and tel["ball"] is not None:
                 self.ball_gizmo.position = tuple(tel["ball"])
         self.ball_gizmo.visible = self.edit.value
         for nodes in self.robots.values():
@@ -355,7 +355,8 @@ class ControllerApp:
             t = self.telemetry(i)
             robots.append(RobotSetup(*(float(v) for v in t["pose"]), t["team"], t["strategy"]))
         tel = self.telemetry(0)
-        ball = BallSetup(*tel["ball"][:2], *tel["ball_velocity"]) if tel else BallSetup()
+        ball = (BallSetup(*tel["ball"][:2], *tel["ball_velocity"])
+                if tel and tel["ball"] is not None else BallSetup())
         return SceneSetup(robots, ball)
 
     def _send_scene(self, scene: SceneSetup) -> None:

@@ -1,6 +1,6 @@
 """Recorded files played in the controller: the same telemetry as the live session.
 
-``load_recording(path)`` reads any of three recorded files and gives, for any time, the
+``load_recording(path)`` reads any of four recorded files and gives, for any time, the
 session status and each robot's telemetry dict with the keys of the live session
 (``Session._robot_telemetry``), so the browser client shows a recording in the panels
 it uses for a live world. What a file does not hold is None (its panel line reads
@@ -21,6 +21,10 @@ Formats (each ``.npz``, read through NumPy without pickles):
   ``header``: UTF-8 JSON bytes with ``format``, ``schema_version``, ``num_robots``,
   ``teams`` (R,) 0 red / 1 blue, ``meta``. The abstract match keeps no estimates,
   roles or commands per snapshot;
+- **walk episode** (``aibojax.learn.walk_outputs.write_episode``, written by walk
+  training as ``walk_episode.npz``: ``format`` = ``"aibojax.walk_episode"``,
+  ``schema_version`` 1): one robot's torso pose and joint angles, 25 records a
+  second; the walk world has no ball;
 - **scenario trace** (``aibojax.sim.scenarios.save_trace``, one robot per world,
   leading axes (W, T) or (T,), one record per 32 ms camera frame: true pose, own
   estimate, ball, lost, sensing, ball seen, holding, goal). That writer puts no
@@ -41,6 +45,7 @@ import numpy as np
 
 from aibojax.field import DEFAULT_FIELD
 from aibojax.io.common import TableError, atomic_write_bytes, check_header
+from aibojax.learn import walk_outputs
 from aibojax.match import replay
 from aibojax.strategy.tsd import ROLE_NAMES
 
@@ -96,7 +101,9 @@ class Recording:
         # Velocity from the neighbouring records (the files hold positions only).
         k0, k1 = max(k - 1, 0), min(k + 1, len(self.times) - 1)
         dt = float(self.times[k1] - self.times[k0])
-        vel = (r["ball"][k1, :2] - r["ball"][k0, :2]) / dt if dt > 0 else np.zeros(2)
+        vel = None
+        if "ball" in r:
+            vel = (r["ball"][k1, :2] - r["ball"][k0, :2]) / dt if dt > 0 else np.zeros(2)
         command = None
         if "command" in r:
             direction, speed, turn = (float(v) for v in r["command"][k, i])
@@ -108,8 +115,8 @@ class Recording:
             "height": None,  # not recorded
             "belief": get("estimate", lambda e: [float(v) for v in e]) or [None] * 3,
             "uncertainty": [-1.0, -1.0, -1.0],
-            "ball": [float(v) for v in r["ball"][k]],
-            "ball_velocity": [float(v) for v in vel],
+            "ball": None if vel is None else [float(v) for v in r["ball"][k]],
+            "ball_velocity": None if vel is None else [float(v) for v in vel],
             "ball_belief": None,
             "command": command,
             "role": None if role is None else
@@ -206,6 +213,21 @@ def _scenario(path, data: dict, world: int) -> Recording:
     return Recording(f"{path}#{world}", header, records)
 
 
+def _walk(path, data: dict, header: dict) -> Recording:
+    check_header(header, path, walk_outputs.EPISODE_FORMAT, walk_outputs.EPISODE_SCHEMA_VERSION)
+    for name, want in (("time", ()), ("pose", (3,))):
+        a = data.get(name)
+        if a is None or a.ndim != 1 + len(want) or a.shape[1:] != want or len(a) == 0:
+            raise TableError(f"{path}: field {name!r} has shape "
+                             f"{None if a is None else a.shape}, expected (T, {want})")
+    if len(data["pose"]) != len(data["time"]):
+        raise TableError(f"{path}: field 'pose' has {len(data['pose'])} records, 'time' "
+                         f"{len(data['time'])}")
+    header = {**header, "num_robots": 1, "teams": [0]}
+    records = {"time": data["time"].astype(np.float64), "pose": data["pose"][:, None]}
+    return Recording(str(path), header, records)
+
+
 def load_recording(path) -> Recording:
     """Read a recorded file (module docstring; ``PATH#W`` picks a scenario trace's world
     W). ``TableError`` names the file and the bad field."""
@@ -227,6 +249,8 @@ def load_recording(path) -> Recording:
         raise TableError(f"{path}: field 'header' is not JSON: {e}") from None
     if header.get("format") == ABSTRACT_FORMAT:
         return _abstract(path, data, header)
+    if header.get("format") == walk_outputs.EPISODE_FORMAT:
+        return _walk(path, data, header)
     header, records = replay.load(path)
     return Recording(str(path), header, records)
 

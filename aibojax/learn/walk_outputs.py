@@ -1,7 +1,19 @@
-"""Pictures of a walk-learning run: the learning curve (PNG) and a video of the walk (mp4)."""
+"""Pictures and recordings of a walk-learning run: the learning curve (PNG), a video of the
+walk (mp4) and a walk episode the AIBO Controller replays (.npz).
+
+Walk episode file (``write_episode``; ``format`` = ``EPISODE_FORMAT``, ``schema_version``
+``EPISODE_SCHEMA_VERSION`` = 1), an ``.npz`` read through NumPy without pickles:
+``time`` (T,) s, ``pose`` (T, 3) the torso's planar pose (x m, y m, yaw rad), ``joints``
+(T, J) rad the robot's hinge joints in model order, one record every ``1 / EPISODE_HZ``
+s, and ``header``: UTF-8 JSON bytes with ``format``, ``schema_version``, ``theta`` (rad,
+the walk direction), ``backward``, ``seconds``, ``hz`` and ``joint_names`` (J,). The walk
+world has no ball and no teammates.
+"""
 
 from __future__ import annotations
 
+import io
+import json
 import math
 import os
 import subprocess
@@ -11,12 +23,15 @@ from pathlib import Path
 import numpy as np
 
 from aibojax.gl import OffscreenGLError, TorsoView
-from aibojax.io.common import atomic_write_figure, publish, temp_file_beside
+from aibojax.io.common import atomic_write_bytes, atomic_write_figure, publish, temp_file_beside
 from aibojax.motion.walk import WalkCommand
 from aibojax.robot import constants as C
 
 VIDEO_FPS = 25
 VIDEO_SIZE = (240, 320)  # height, width in pixels
+EPISODE_FORMAT = "aibojax.walk_episode"
+EPISODE_SCHEMA_VERSION = 1
+EPISODE_HZ = 25  # records per second of a walk episode
 
 
 def learning_curve_figure(history: list[dict], cells):
@@ -78,6 +93,66 @@ def plot_learning_curve(history: list[dict], cells, path: str | Path) -> None:
     plt.close(fig)
 
 
+def _frame_count(seconds: float) -> int:
+    return int(round(seconds / C.CONTROL_DT))
+
+
+def _walk(world, params: np.ndarray, theta: float, backward: bool, seconds: float):
+    """The gait ``params`` (D,) walking in direction ``theta`` in the nominal world, in C
+    MuJoCo: (model, data, frames), where iterating ``frames`` steps ``data`` by one 8 ms
+    control frame and yields the frame's index."""
+    import mujoco
+
+    from aibojax.sim.gait_eval import gait_controls
+
+    command = WalkCommand(theta=np.float32(theta), backward=np.float32(backward))
+    ctrls = np.asarray(gait_controls(world, np.asarray(params, np.float32), command,
+                                     _frame_count(seconds)))
+    model = world.mj_model
+    data = mujoco.MjData(model)
+    data.qpos[:], data.ctrl[:] = world.stand_qpos, world.stand_ctrl
+    mujoco.mj_forward(model, data)
+
+    def frames():
+        for i, leg_ctrl in enumerate(ctrls):
+            data.ctrl[:12] = leg_ctrl
+            mujoco.mj_step(model, data, nstep=world.substeps)
+            yield i
+
+    return model, data, frames()
+
+
+def write_episode(world, params: np.ndarray, theta: float, backward: bool, seconds: float,
+                  path: str | Path) -> str:
+    """Record ``seconds`` of the (D,) gait ``params`` walking in direction ``theta`` (rad;
+    ``backward``: facing away) in the nominal world, C MuJoCo, atomically to ``path`` (a
+    walk episode file, module docstring); returns the path."""
+    import mujoco
+
+    from aibojax.sim.walk_world import torso_up_and_yaw
+
+    model, data, frames = _walk(world, params, theta, backward, seconds)
+    hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    columns = model.jnt_qposadr[hinges]
+    every = max(1, int(round(1.0 / (EPISODE_HZ * C.CONTROL_DT))))
+    time, pose, joints = [], [], []
+    for i in frames:
+        if (i + 1) % every == 0:
+            _, yaw, _, _ = torso_up_and_yaw(np.asarray(data.qpos[3:7]))
+            time.append(data.time)
+            pose.append([data.qpos[0], data.qpos[1], float(yaw)])
+            joints.append(data.qpos[columns])
+    header = {"format": EPISODE_FORMAT, "schema_version": EPISODE_SCHEMA_VERSION,
+              "theta": float(theta), "backward": bool(backward), "seconds": float(seconds),
+              "hz": EPISODE_HZ, "joint_names": [model.joint(j).name for j in hinges]}
+    buf = io.BytesIO()
+    np.savez_compressed(buf, time=np.asarray(time, np.float64),
+                        pose=np.asarray(pose, np.float32), joints=np.asarray(joints, np.float32),
+                        header=np.frombuffer(json.dumps(header).encode(), np.uint8))
+    atomic_write_bytes(path, buf.getvalue())
+    return str(path)
+
+
 def write_video(world, params: np.ndarray, theta: float, backward: bool, seconds: float,
                 path: str | Path, required: bool = False, progress: bool = True) -> str | None:
     """Render ``seconds`` of the (D,) gait ``params`` walking in direction ``theta``
@@ -85,19 +160,10 @@ def write_video(world, params: np.ndarray, theta: float, backward: bool, seconds
     torso, to an mp4 at ``path``; returns the path. Where no offscreen GL context or mp4
     encoder (ffmpeg) exists: raises ``OffscreenGLError`` or ``RuntimeError`` if
     ``required``, else warns and returns None. ``progress``: a bar over the frames."""
-    import mujoco
     from tqdm import tqdm
 
-    from aibojax.sim.gait_eval import gait_controls
-
     path = Path(path)
-    command = WalkCommand(theta=np.float32(theta), backward=np.float32(backward))
-    n_frames = int(round(seconds / C.CONTROL_DT))
-    ctrls = np.asarray(gait_controls(world, np.asarray(params, np.float32), command, n_frames))
-    model = world.mj_model
-    data = mujoco.MjData(model)
-    data.qpos[:], data.ctrl[:] = world.stand_qpos, world.stand_ctrl
-    mujoco.mj_forward(model, data)
+    model, data, frames = _walk(world, params, theta, backward, seconds)
     try:
         view = TorsoView(model, *VIDEO_SIZE)
     except OffscreenGLError as err:
@@ -117,10 +183,8 @@ def write_video(world, params: np.ndarray, theta: float, backward: bool, seconds
             warnings.warn(message, stacklevel=2)
             return None
         try:
-            for i, leg_ctrl in enumerate(tqdm(ctrls, desc="video", unit="step",
-                                              disable=not progress)):
-                data.ctrl[:12] = leg_ctrl
-                mujoco.mj_step(model, data, nstep=world.substeps)
+            for i in tqdm(frames, desc="video", unit="step", total=_frame_count(seconds),
+                          disable=not progress):
                 if i % every == 0:
                     encoder.stdin.write(np.ascontiguousarray(view.frame(data)).tobytes())
         except BrokenPipeError:  # ffmpeg ended early: its exit status and message say why

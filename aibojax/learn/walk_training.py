@@ -14,6 +14,10 @@ Outputs in ``out_dir``:
   walk_table.json/.csv the learned table (``aibojax.io.walk_table``), each entry measured
                        in ``final_eval_worlds`` fresh randomized worlds
   summary.json         headline numbers (best forward speed, wall-clock, steps/s)
+  walk.mp4             a video of the forward cell's walk (``video_seconds``; where
+                       offscreen GL and ffmpeg exist)
+  walk_episode.npz     the same walk recorded for the AIBO Controller's replay
+                       (``aibojax.learn.walk_outputs``: format in its docstring)
 
 A killed run restarted with the same config and ``out_dir`` resumes from the latest
 checkpoint and ends with the same parameters as an uninterrupted run. A finished or
@@ -412,13 +416,15 @@ def export(cfg, objective: WalkObjective, state: PGState, chash: str, out: Path,
         half_stride=half_stride,
     )
     write_walk_table(out / "walk_table.json", table)
-    from aibojax.learn.walk_outputs import plot_learning_curve, write_video
+    from aibojax.learn.walk_outputs import plot_learning_curve, write_episode, write_video
 
     with phase("plotting the learning curve", progress):
         plot_learning_curve(history, cells, out / "learning_curve.png")
     forward = int(np.argmin(np.abs(cells.theta) + cells.backward + np.abs(cells.turn)))
     video = None
     if cfg.video_seconds > 0:
+        write_episode(objective.world, params[forward], cells.theta[forward],
+                      cells.backward[forward], cfg.video_seconds, out / "walk_episode.npz")
         video = write_video(objective.world, params[forward], cells.theta[forward],
                             cells.backward[forward], cfg.video_seconds, out / "walk.mp4",
                             progress=progress)
