@@ -107,7 +107,7 @@ class WalkTrainConfig:
     checkpoint_every: int = dataclasses.field(default=5, metadata=positive())  # iterations
     final_eval_worlds: int = dataclasses.field(default=100, metadata=positive())  # per cell
     video_seconds: float = dataclasses.field(
-        default=4.0, metadata=non_negative())  # s, 0 disables the video
+        default=4.0, metadata=non_negative())  # s, 0: no video and no walk episode
 
     def __post_init__(self) -> None:
         if self.warmup_seconds >= self.episode_seconds:
