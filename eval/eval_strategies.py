@@ -17,9 +17,9 @@ under ``power``).
 
 Writes to ``--out`` (the config key ``eval.out``, default ``out/match/``):
 ``results.json`` (checksummed), ``results.md`` (table), ``round_robin.png`` (bar plot),
-``ball_heatmap.png``, ``replay.gif`` (or ``.mp4``), ``tsd.json`` (the Team Strategy
-Database export) and the
-resolved ``config.yaml``.
+``ball_heatmap.png``, ``replay.gif`` (or ``.mp4``) and ``replay_trace.npz`` (the same
+match for the AIBO Controller's replay: ``aibojax.controller.recording``), ``tsd.json``
+(the Team Strategy Database export) and the resolved ``config.yaml``.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import numpy as np
 
 from aibojax.cli import JobSpec, run_job
 from aibojax.config import config_to_dict, dump_config
+from aibojax.controller.recording import save_abstract_trace
 from aibojax.io.common import atomic_write_text, write_json_document
 from aibojax.io.strategy_db import export_tsd
 from aibojax.match import physics as physics_match
@@ -151,6 +152,11 @@ def run(cfg: MatchJobConfig, args) -> int:
         replay_trace = run_replay(jax.random.key(ev.seed + 1), p0)
         match_render.replay(replay_trace, replay_path, cfg.match.dt, fmt=ev.replay_format,
                             every=2, fps=5, teams=(ev.strategies[0], ev.strategies[1]))
+        # The same match for the AIBO Controller's replay (team 0 red: robots 0-3).
+        robots = np.asarray(replay_trace.poses).shape[1]
+        save_abstract_trace(out / "replay_trace.npz", replay_trace, cfg.match.dt,
+                            teams=[int(i >= robots // 2) for i in range(robots)],
+                            meta={"strategies": list(ev.strategies[:2]), "seed": ev.seed})
 
     doc = {
         "format": "aibojax.match_results", "schema_version": 1,
@@ -163,7 +169,8 @@ def run(cfg: MatchJobConfig, args) -> int:
             "kicks_per_match": float(np.mean(stats.kicks.sum(axis=1))),
             "dead_link_robot_ticks_per_match": float(np.mean(stats.dead_link_ticks)),
         },
-        "replay": {"file": replay_path.name, "strategies": list(ev.strategies[:2]),
+        "replay": {"file": replay_path.name, "trace": "replay_trace.npz",
+                   "strategies": list(ev.strategies[:2]),
                    "seconds": ev.replay_seconds},
     }
     write_json_document(out / "results.json", doc)
