@@ -161,3 +161,74 @@ def test_strategy_levels_come_from_their_source():
     assert float(r1) == float(r2) != float(r3)  # held for 10 s, then redrawn
     with pytest.raises(ValueError, match="strategy 'nope'"):
         pl.named_strategy("nope")
+
+
+def _pose_after(target_rel, turn):
+    """NumPy reference: ball-frame helper, the robot moved to ``target_rel`` (robot frame)
+    and turned by ``turn``: the transform of robot-frame points into its new frame."""
+    c, s = np.cos(turn), np.sin(turn)
+    return lambda p: np.array([[c, s], [-s, c]]) @ (np.asarray(p) - np.asarray(target_rel))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(seed):
+    """The approach's end point (a robot already behind the ball walks straight to it,
+    turning by the remaining aim) has the ball at the chosen kick's spot, and the kick's
+    direction from there passes through the goal centre (NumPy geometry)."""
+    rng = np.random.default_rng(seed)
+    approach = jax.jit(bh.approach_kick)
+    ball = np.array([rng.uniform(0.5, 1.5), rng.uniform(-0.3, 0.3)], np.float32)
+    goal = ball + rng.uniform(1.0, 2.0) * np.array(
+        [np.cos(a := rng.uniform(-1.0, 1.0)), np.sin(a)], np.float32)
+    out = approach(jnp.asarray(ball), jnp.asarray(goal), jnp.float32(0.0))
+    assert int(out.kick) == bh.NO_KICK  # far from the spot: still walking
+    shot = np.arctan2(*(goal - ball)[::-1])
+    pick = int(np.argmin(np.abs(np.asarray(bh.KICK_ANGLE[:3]) - shot)))
+    spot = np.asarray(bh.KICK_SPOT)[pick]
+    angle = float(bh.KICK_ANGLE[pick])
+    assert float(out.angle) == pytest.approx(angle)
+    # The robot at the spot, turned so the kick points along the shot:
+    turn = shot - angle
+    c, s = np.cos(turn), np.sin(turn)
+    target = ball - np.array([[c, -s], [s, c]]) @ spot
+    to_new = _pose_after(target, turn)
+    np.testing.assert_allclose(to_new(ball), spot, atol=1e-5)
+    g = to_new(goal) - spot  # the ball's way to the goal, in the robot's new frame
+    assert np.degrees(abs(np.arctan2(g[1], g[0]) - angle)) < 1e-3
+    # The walk heads for that point, facing it while far, and turns toward the aim near.
+    direction = np.arctan2(target[1], target[0])
+    np.testing.assert_allclose(float(out.walk.direction), direction, atol=1e-4)
+    face = direction if np.hypot(*target) > bh.FAR else turn
+    assert np.sign(float(out.walk.turn)) == np.sign(face)
+
+
+def test_approach_kick_fires_only_on_the_spot_and_walks_around_a_ball_behind():
+    approach = jax.jit(bh.approach_kick)
+    spot = np.asarray(bh.KICK_SPOT[bh.STRAIGHT])
+    goal = spot + np.array([2.0, 0.0], np.float32)
+    on = approach(jnp.asarray(spot), jnp.asarray(goal), jnp.float32(0.0))
+    assert int(on.kick) == bh.STRAIGHT and float(on.walk.speed) < 1e-4
+    tol = np.asarray(bh.SPOT_TOLERANCE[bh.STRAIGHT])
+    for off in ([1.5 * tol[0], 0.0], [0.0, 1.5 * tol[1]], [0.0, -1.5 * tol[1]]):
+        ball = spot + np.asarray(off, np.float32)
+        assert int(approach(jnp.asarray(ball), jnp.asarray(goal), jnp.float32(0.0)).kick) == -1
+    rolling = approach(jnp.asarray(spot), jnp.asarray(goal), jnp.float32(1.0))
+    assert int(rolling.kick) == bh.NO_KICK
+    # A ball behind the robot, goal ahead: the robot must come around it, and walks to a
+    # point beside and behind the ball, not through it.
+    ball = np.array([-0.3, 0.02], np.float32)
+    out = approach(jnp.asarray(ball), jnp.asarray(ball + np.array([2.0, 0.0], np.float32)),
+                   jnp.float32(0.0))
+    assert int(out.kick) == bh.NO_KICK
+    d = float(out.walk.direction)
+    assert abs(d) > np.pi / 2 and abs(np.sin(d)) > 0.3, np.degrees(d)
+
+
+def test_approach_kick_player_kicks_instead_of_grabbing():
+    kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
+    spot = np.asarray(bh.KICK_SPOT[bh.STRAIGHT])
+    near = _decide(kicker, _world([1.0, -spot[1], 0.0], spot), _game(index=3))
+    assert int(near.kick) == bh.STRAIGHT and not bool(near.owns_ball)
+    grabber = _decide(pl.named_strategy("all_attack"), _world([1.0, -spot[1], 0.0], spot),
+                      _game(index=3))
+    assert bool(grabber.owns_ball) and int(grabber.kick) == bh.NO_KICK

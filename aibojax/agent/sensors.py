@@ -91,15 +91,21 @@ def leg_odometry(legs_before: jax.Array, gravity_before: jax.Array, legs_after: 
     return jnp.concatenate([jnp.mean(a0 - rotated, 0), dtheta[None]])
 
 
+def body_height(leg_joints: jax.Array, gravity: jax.Array) -> jax.Array:
+    """() m, the torso origin's height above the carpet: that of the lowest paw below
+    it, from the measured leg joints (12,) and gravity (3,) (paw centres by forward
+    kinematics, levelled by gravity), plus the paw radius."""
+    return -jnp.min(levelled_paws(leg_joints, gravity)[:, 2]) + C.PAW_RADIUS
+
+
 def camera_in_robot_frame(leg_joints: jax.Array, head_joints: jax.Array,
                           gravity: jax.Array) -> jax.Array:
     """(4, 4) robot_from_camera (MuJoCo camera convention: x right, y up, looking along -z).
 
-    The torso's height is that of the lowest paw below it: the paw centres from leg
-    forward kinematics, levelled by gravity, minus the paw radius. The torso origin is
-    the robot frame's origin seen from above.
+    The torso's height is ``body_height``. The torso origin is the robot frame's origin
+    seen from above.
     """
     r = level_from_body(gravity)
-    height = -jnp.min(levelled_paws(leg_joints, gravity)[:, 2]) + C.PAW_RADIUS
+    height = body_height(leg_joints, gravity)
     robot_from_body = jnp.eye(4, dtype=r.dtype).at[:3, :3].set(r).at[2, 3].set(height)
     return robot_from_body @ camera_pose(head_joints)

@@ -14,11 +14,18 @@ targets every 8 ms in between.
 Active perception (report sections 5.4 and 7.4): when localization asks for more
 sensing (PLPDL's ``request_sensing``) the head sweeps for landmarks while the robot goes
 on with what it decided, except when the ball is near (``track_ball_within``): then the
-head keeps tracking the ball. A robot whose estimate spreads wider than ``lost_spread``
-is lost: the head sweeps, the robot turns in place to bring landmarks into view, and the
-belief's pose reliability is zero. Otherwise the player's own head choice stands (it
-tracks the ball, or scans for it when the ball is unreliable). A frame with non-finite
-sensor values counts as lost and changes nothing else.
+head keeps tracking the ball. A robot whose estimate has spread wider than
+``lost_spread`` for ``lost_after`` s is lost: the head sweeps, the robot turns in place to
+bring landmarks into view (unless it knows where the ball is: then it plays the ball,
+its head scanning while the ball is not near), and the
+belief's pose reliability is zero. (PLPDL's spread comes and goes with each frame's
+sensor densities mixed in, wider than the error: over 1 m in about 40% of the frames of
+a walk whose error stays near 0.1 m; a moment's spread is no reason to stop.) Otherwise
+the head tracks the ball the belief holds through the motion controller's Look (report
+section 6.4: the head aims at a ground point, lowering the neck for a near ball;
+``AgentState.look``), or, when the ball is unreliable, follows the player's own head
+choice (a scan for it). A frame with non-finite sensor values counts as lost and
+changes nothing else.
 """
 
 from __future__ import annotations
@@ -49,7 +56,8 @@ class AgentConfig:
 
     localization: method name of ``aibojax.localization.METHODS``, or ``"oracle"`` (the
     true pose, a baseline); localization_size: its size (break points, cm or particles).
-    lost_spread: m, position spread beyond which the robot counts itself lost.
+    lost_spread: m, position spread beyond which, held for ``lost_after`` s, the robot
+    counts itself lost.
     track_ball_within: m, a ball this near keeps the head on it whatever localization
     asks. scan_period: s, one sweep of the landmark scan; scan_turn: turn fraction while
     lost. frame_period: s between ticks.
@@ -58,6 +66,7 @@ class AgentConfig:
     localization: str = "plpdl"
     localization_size: int = 32
     lost_spread: float = 0.5
+    lost_after: float = 1.0
     track_ball_within: float = 0.6
     scan_period: float = 2.0
     scan_turn: float = 0.4
@@ -70,10 +79,14 @@ class AgentState:
 
     loc: the localizer's state ((3,) pose for the oracle); belief: the player's belief
     (its world model); time: () s of play; strategy: the player's params pytree;
-    team: () int32 0 red, 1 blue; lost: () bool, set by the last tick; sensing: () bool,
+    team: () int32 0 red, 1 blue; lost: () bool, set by the last tick; spread_frames: ()
+    int32 consecutive ticks the estimate's spread has been over the lost threshold;
+    sensing: () bool,
     localization asked for more sensing in the last tick; ball_seen: () bool
     and landmarks_seen: () int32 (goals and beacons found) in the last frame;
     seen: the ``LandmarkObservations`` of the last frame's vision;
+    look: (2,) m, the ground point the head should aim at, robot frame (the ball as the
+    belief holds it), used by the motion controller where look_valid () bool;
     frames: () int32 ticks run; key: PRNG key.
     """
 
@@ -83,10 +96,13 @@ class AgentState:
     strategy: Any
     team: jax.Array
     lost: jax.Array
+    spread_frames: jax.Array
     sensing: jax.Array
     ball_seen: jax.Array
     landmarks_seen: jax.Array
     seen: LandmarkObservations
+    look: jax.Array
+    look_valid: jax.Array
     frames: jax.Array
     key: jax.Array
 
@@ -113,9 +129,12 @@ class Agent:
             loc = self.localizer.init(k_loc, self.loc_params, pose)
         return AgentState(loc=loc, belief=self.player.init(), time=jnp.zeros((), jnp.float32),
                           strategy=strategy, team=jnp.asarray(team, jnp.int32),
-                          lost=jnp.asarray(pose is None), sensing=jnp.asarray(pose is None),
+                          lost=jnp.asarray(pose is None),
+                          spread_frames=jnp.int32(self._lost_frames if pose is None else 0),
+                          sensing=jnp.asarray(pose is None),
                           ball_seen=jnp.asarray(False),
                           landmarks_seen=jnp.zeros((), jnp.int32), seen=empty_percepts(),
+                          look=jnp.zeros(2, jnp.float32), look_valid=jnp.asarray(False),
                           frames=jnp.zeros((), jnp.int32), key=k_run)
 
     def step(self, state: AgentState, sensors: Sensors,
@@ -132,7 +151,10 @@ class Agent:
         obs = observations_from_vision(percepts)
         loc, pose, spread = self._localize(state.loc, sensors, obs, k_move, k_sense)
         loc = jax.tree.map(lambda new, old: jnp.where(ok, new, old), loc, state.loc)
-        lost = (jnp.max(spread[:2]) > cfg.lost_spread) | ~ok
+        wide = jnp.max(spread[:2]) > cfg.lost_spread
+        spread_frames = jnp.where(ok, jnp.where(wide, state.spread_frames + 1, 0),
+                                  state.spread_frames).astype(jnp.int32)
+        lost = (spread_frames >= self._lost_frames) | ~ok
         sensing = _requests_sensing(loc) | lost
         pose_reliability = jnp.where(
             lost, 0.0, jnp.clip(1.0 - jnp.max(spread[:2]) / cfg.lost_spread, 0.0, 1.0))
@@ -143,16 +165,26 @@ class Agent:
         belief = self.player.sense(state.belief, seen, sensors.inbox)
         command = self.player.decide(state.strategy, belief, game)
         wm = getattr(belief, "wm", belief)  # players may wrap the world model in their belief
-        ball_near = wmlib.usable(wm)[wmlib.BALL] & (
-            jnp.linalg.norm(wm.rel[wmlib.BALL]) < cfg.track_ball_within)
-        command = _active_perception(command, lost, sensing & ~ball_near, game.time, cfg)
+        ball_known = wmlib.usable(wm)[wmlib.BALL]
+        ball_near = ball_known & (jnp.linalg.norm(wm.rel[wmlib.BALL]) < cfg.track_ball_within)
+        command = _active_perception(command, lost & ~ball_known, (sensing | lost) & ~ball_near,
+                                     game.time, cfg)
+        # The head follows the ball unless it scans (for landmarks or for the ball).
+        track = ball_known & ~command.looking
         lm = percepts.landmarks
         state = state.replace(
-            loc=loc, belief=belief, time=game.time, lost=lost, sensing=sensing,
+            loc=loc, belief=belief, time=game.time, lost=lost, spread_frames=spread_frames,
+            sensing=sensing,
             ball_seen=percepts.ball.found & ok,
             landmarks_seen=(jnp.sum(lm.goals_found) + jnp.sum(lm.beacons_found)) * ok, seen=obs,
+            look=wm.rel[wmlib.BALL].astype(jnp.float32), look_valid=track,
             frames=state.frames + 1, key=k_next)
         return state, command
+
+    @property
+    def _lost_frames(self) -> int:
+        """Ticks of a wide spread after which the robot is lost (at least one)."""
+        return max(1, round(self.config.lost_after / self.config.frame_period))
 
     def pose_estimate(self, state: AgentState) -> jax.Array:
         """(3,) the robot's own pose estimate (x, y, theta) after its last tick."""

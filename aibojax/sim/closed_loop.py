@@ -33,7 +33,7 @@ from mujoco import mjx
 from mujoco import rollout as mj_rollout
 
 from aibojax.agent import Agent, AgentState, Sensors
-from aibojax.agent.sensors import leg_odometry, level_from_body
+from aibojax.agent.sensors import body_height, leg_odometry, level_from_body
 from aibojax.comm.message import Inbox, empty_message
 from aibojax.motion.controller import MotionController, MotionState, idle_command
 from aibojax.robot import constants as C
@@ -238,7 +238,8 @@ def advance(world: LoopWorld, state: LoopState) -> LoopState:
     data, motion, velocity = state.data, state.motion, state.velocity
     legs = jnp.zeros((world.num_robots, 3))
     for _ in range(MOTION_FRAMES):
-        motion, ctrl, velocity = motion_targets(world, data, motion, state.command)
+        motion, ctrl, velocity = motion_targets(world, data, motion, state.command,
+                                                state.agents.look, state.agents.look_valid)
         before = data
         data = jax.lax.fori_loop(0, world.scene.substeps,
                                  lambda _, d: mjx.step(world.mjx_model, d), data.replace(ctrl=ctrl))
@@ -280,15 +281,23 @@ def robots_tick(world: LoopWorld, state: LoopState, game: GameInfo,
     return state, StepInfo(ball_visible=frames.truth.ball_visible, odometry=sensors.odometry)
 
 
-def motion_targets(world: LoopWorld, kin, motion: MotionState, command: Command):
+def motion_targets(world: LoopWorld, kin, motion: MotionState, command: Command,
+                   look: jax.Array | None = None, look_valid: jax.Array | None = None):
     """One 8 ms frame of every robot's controller: (motion states, ctrl (R * 17,),
-    commanded velocities (R, 3)). ``kin``: ``Kinematics`` or ``mjx.Data``. ``ctrl`` is
-    what the servos act on this frame: with the scene's one frame of latency the targets
-    of the frame before (the motion state keeps them)."""
-    # The controller gets the body's orientation as the accelerometer knows it (no yaw).
-    gravity = jnp.stack([proprioception(kin.qpos, kin.xmat, r)[2] for r in world.robots])
-    body = jax.vmap(robot_from_body, in_axes=(0, None))(gravity, 0.0)
-    new, targets, info = jax.vmap(world.motion.step)(motion, command, body)
+    commanded velocities (R, 3)). ``kin``: ``Kinematics`` or ``mjx.Data``; look (R, 2) m:
+    each robot's look target in its robot frame (``AgentState.look``), used where
+    look_valid (R,) (default: none). ``ctrl`` is what the servos act on this frame: with
+    the scene's one frame of latency the targets of the frame before (the motion state
+    keeps them)."""
+    n = world.num_robots
+    # The controller knows the body as the robot senses it: its orientation from the
+    # accelerometer (no yaw) and its height from the legs, in the robot frame.
+    legs, _, gravity = (jnp.stack(x) for x in zip(
+        *(proprioception(kin.qpos, kin.xmat, r) for r in world.robots), strict=True))
+    body = jax.vmap(robot_from_body)(gravity, jax.vmap(body_height)(legs, gravity))
+    look = jnp.zeros((n, 2)) if look is None else look
+    look_valid = jnp.zeros(n, bool) if look_valid is None else look_valid
+    new, targets, info = jax.vmap(world.motion.step)(motion, command, body, look, look_valid)
     acting = motion.targets if world.scene.latency_frames else targets
     return new, acting[:, :ROBOT_NU].reshape(-1), info.velocity
 
@@ -367,7 +376,8 @@ class MujocoPhysics:
         motion, velocity, kin = state.motion, state.velocity, state.data
         start, legs = kin, jnp.zeros((len(phys), self.world.num_robots, 3))
         for _ in range(MOTION_FRAMES):
-            motion, ctrl, velocity = self._motion(kin, motion, state.command)
+            motion, ctrl, velocity = self._motion(kin, motion, state.command,
+                                                  state.agents.look, state.agents.look_valid)
             ctrl = np.repeat(np.asarray(ctrl, np.float64)[:, None], self.world.scene.substeps, 1)
             states, _ = mj_rollout.rollout(self.model, self.datas, phys, ctrl,
                                            persistent_pool=True)

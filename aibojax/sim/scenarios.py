@@ -33,6 +33,7 @@ from tqdm import tqdm
 from aibojax import distributed
 from aibojax import field as fieldlib
 from aibojax.agent import AgentConfig, make_agent
+from aibojax.belief import model as wmlib
 from aibojax.config import ConfigError, checked, non_negative, one_of, positive
 from aibojax.io.common import atomic_write_bytes
 from aibojax.localization import LocalizationParams, make_localizer
@@ -75,12 +76,18 @@ class ScenarioConfig:
     noise: a baseline, not a sensor) or "commanded" (the commanded walk, which this
     physics does not follow closely). recovered_hold: s the kidnapped belief must stay within
     ``recovered_within`` to count as recovered.
-    shoot_range: m (striker, goalie), a robot holding the ball kicks within this distance
+    play (striker, goalie): "kick" (default), the robot going for the ball walks behind
+    it and kicks it at the goal from a standing approach (``behaviors.approach_kick``);
+    "dribble", it takes the ball under the chin and walks it in (the next three fields).
+    shoot_range: m, a robot holding the ball kicks within this distance
     of the goal; 0 (the default) never kicks and dribbles into the goal (a kick played
     from the chin rolls the ball under 0.2 m in physics, with either servo model).
     dribble_speed: walk speed fraction while holding the ball (at 0.7 and more the
     robot walks over the held ball); dribble_turn: turn fraction per radian of the goal's
     bearing while holding it (sharp turns lose the ball under the body).
+    batch (C MuJoCo path): worlds run at once (0: all); stop_scored (striker, C MuJoCo
+    path): a batch stops once every world in it has scored, and its trace repeats each
+    world's last frame from then on (the scoring times stand; the CPU is saved).
     """
 
     name: str = field(default="striker", metadata=one_of(*SCENARIOS))
@@ -99,9 +106,12 @@ class ScenarioConfig:
     lost_spread: float = field(default=1.0, metadata=positive())
     odometry: str = field(default="legs", metadata=one_of(*loop.ODOMETRY))
     recovered_hold: float = field(default=1.0, metadata=non_negative())
+    play: str = field(default="kick", metadata=one_of("kick", "dribble"))
     shoot_range: float = field(default=0.0, metadata=non_negative())
     dribble_speed: float = field(default=0.5, metadata=positive())
     dribble_turn: float = field(default=0.3, metadata=positive())
+    batch: int = field(default=0, metadata=non_negative())
+    stop_scored: bool = False
 
     def __post_init__(self):
         lo, hi = self.shot_speed
@@ -132,7 +142,9 @@ class Trace:
     lost: () bool; sensing: () bool, localization asked for more sensing; ball_seen: ()
     bool, vision found the ball; ball_visible: () float32 visible fraction of the ball in
     the true image; holding: () bool, the motion controller holds the ball under the
-    chin; goal: () int32 +1 a goal at +x, -1 at -x, 0 none (this frame); odometry: (3,)
+    chin; goal: () int32 +1 a goal at +x, -1 at -x, 0 none (this frame); kick: () int32
+    the kick the robot commanded this frame (``NO_KICK`` none); ball_belief: (2,) m, the
+    ball where the robot's belief holds it, robot frame; odometry: (3,)
     what the robot's odometry read; seen: the
     ``LandmarkObservations`` its vision gave localization (with ``odometry``, the inputs
     to replay its localization: ``replay_localization``).
@@ -147,6 +159,8 @@ class Trace:
     ball_visible: jax.Array
     holding: jax.Array
     goal: jax.Array
+    kick: jax.Array
+    ball_belief: jax.Array
     odometry: jax.Array
     seen: LandmarkObservations
 
@@ -156,7 +170,7 @@ def _player(cfg: ScenarioConfig):
         return make_waypoint_player(FIVE_POINTS), jnp.zeros(())
     strategy = pl.named_strategy("fuzzy_tsd").replace(
         shoot_range=jnp.float32(cfg.shoot_range), dribble_speed=jnp.float32(cfg.dribble_speed),
-        dribble_turn=jnp.float32(cfg.dribble_turn))
+        dribble_turn=jnp.float32(cfg.dribble_turn), approach_kick=jnp.bool_(cfg.play == "kick"))
     return pl.make_default_player(tsdlib.build_tsd()), strategy
 
 
@@ -247,8 +261,15 @@ def _record(world: loop.LoopWorld, state: loop.LoopState, info: loop.StepInfo) -
                  ball=ball, lost=state.agents.lost[0], sensing=state.agents.sensing[0],
                  ball_seen=state.agents.ball_seen[0],
                  ball_visible=info.ball_visible[0], holding=state.motion.holding[0],
-                 goal=_goal(ball, fieldlib.DEFAULT_FIELD), odometry=info.odometry[0],
+                 goal=_goal(ball, fieldlib.DEFAULT_FIELD), kick=state.command.kick[0],
+                 ball_belief=_belief_ball(state.agents.belief)[0], odometry=info.odometry[0],
                  seen=jax.tree.map(lambda x: x[0], state.agents.seen))
+
+
+def _belief_ball(belief) -> jax.Array:
+    """(R, 2) the ball in each robot's belief, robot frame (players may wrap the world
+    model in their belief)."""
+    return getattr(belief, "wm", belief).rel[:, wmlib.BALL]
 
 
 def kidnap_frame(cfg: ScenarioConfig) -> int:
@@ -290,7 +311,8 @@ def _compiled_frame(world: loop.LoopWorld, cfg: ScenarioConfig):
 def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos: np.ndarray,
                ball_vel: np.ndarray, kidnap: np.ndarray, progress: bool = True) -> Trace:
     """Every world through the C MuJoCo path (``closed_loop.MujocoPhysics``): the same
-    frames as ``run_world``, with physics on CPU threads. Returns (W, T) records."""
+    frames as ``run_world``, with physics on CPU threads. Returns (W, T) records (with
+    ``cfg.stop_scored``, those after every world scored repeat the last one)."""
     init, tick, record, physics = _compiled_frame(world, cfg)
     qvel = np.zeros((len(qpos), world.scene.model.nv))
     qvel[:, 0:2] = ball_vel
@@ -300,8 +322,12 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
     v = world.scene.robot_qvel(0)
     nq = world.scene.model.nq
     records = []
+    scored = np.zeros(len(qpos), bool)
     for k in tqdm(range(cfg.frames), desc=f"{cfg.name} ({cfg.localization})", unit="frame",
                   disable=not progress):
+        if cfg.stop_scored and cfg.name == "striker" and scored.all():
+            records.append(records[-1])
+            continue
         if k == kidnap_frame(cfg):  # FULLPHYSICS layout: time, qpos, qvel, ...
             phys = phys.copy()
             phys[:, 1 + q.start:1 + q.start + 2] = kidnap[:, :2]
@@ -311,6 +337,7 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
             phys[:, 1 + nq + v.start:1 + nq + v.start + 6] = 0.0
         phys, state, info = physics.frame(phys, state, tick)
         records.append(record(state, info))
+        scored |= np.asarray(records[-1].goal) == 1
     return jax.tree.map(lambda *x: np.stack([np.asarray(a) for a in x], axis=1), *records)
 
 
@@ -337,11 +364,19 @@ def run(cfg: ScenarioConfig, world: loop.LoopWorld | None = None,
         jnp.arange(cfg.worlds))
     if cfg.resolved_physics == "mujoco":
         # The robots' ticks run sharded over the devices (keys sharded, so is the state
-        # grown from them); C MuJoCo steps the padded worlds on the host.
-        size = distributed.padded_size(cfg.worlds)
-        trace = run_mujoco(world, cfg, distributed.shard(keys, size), *distributed.pad(
-            (qpos, vels, kidnaps), size), progress)
-        return jax.tree.map(lambda x: x[:cfg.worlds], trace)
+        # grown from them); C MuJoCo steps the padded worlds on the host. Batches of
+        # ``cfg.batch`` worlds (the last one padded) share one compiled tick.
+        step = cfg.batch or cfg.worlds
+        size = distributed.padded_size(step)
+        traces = []
+        for b in tqdm(range(0, cfg.worlds, step), desc="batches", unit="batch",
+                      disable=not progress or step >= cfg.worlds):
+            part = slice(b, b + step)
+            n = len(qpos[part])
+            trace = run_mujoco(world, cfg, distributed.shard(keys[part], size), *distributed.pad(
+                (qpos[part], vels[part], kidnaps[part]), size), progress)
+            traces.append(jax.tree.map(lambda x, n=n: x[:n], trace))
+        return jax.tree.map(lambda *x: np.concatenate(x), *traces)
     batch = (keys, qpos.astype(np.float32), vels.astype(np.float32),
              kidnaps.astype(np.float32))
     return distributed.batch_map(lambda b: run_world(world, cfg, *b), batch)

@@ -227,3 +227,92 @@ def grab_approach(robot_xy, ball_xy, ball_vel, goal_xy, robot_speed: float, dece
     u = to_goal / jnp.maximum(jnp.linalg.norm(to_goal), 1e-6)
     far = jnp.linalg.norm(meet - robot_xy) > 2 * behind
     return jnp.where(far, meet - behind * u, meet)
+
+
+# Approach-and-kick: the kicks the striker plays from a standing approach, where each
+# wants the ball in the robot frame (m) and how far off it may lie (m, along and across
+# the heading). From a C MuJoCo sweep of the learned kicks (calibrated servos, ball
+# offsets on a 5 mm grid about the skills' ready positions): the forward kick turns the
+# ball about 18 degrees per cm the ball lies off across (straight at y = 0.097 m; 2 cm
+# off, 30 degrees) and rolls it 1.5-1.9 m for x = 0.14-0.18 m; the side kicks hold
+# +-45 +-4 degrees over +-1 cm across and roll 1.6-1.9 m for x = 0.10-0.12 m, under
+# 1.3 m beyond x = 0.13 m.
+APPROACH_KICKS = jnp.asarray([STRAIGHT, LEFT, RIGHT], jnp.int32)
+KICK_SPOT = jnp.asarray([[0.15, 0.097], [0.11, 0.13], [0.11, -0.13]], jnp.float32)
+SPOT_TOLERANCE = jnp.asarray([[0.02, 0.008], [0.012, 0.012], [0.012, 0.012]], jnp.float32)
+AIM_TOLERANCE = jnp.deg2rad(12.0)  # rad, heading error at which the kick still fires
+STANDOFF = 0.25  # m behind the spot a robot not yet behind the ball walks to first
+STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave the spot)
+# The approach's walk. The learned walk in physics follows a forward walk closely but
+# loses most of its speed to any large turn share, and barely moves at a small speed
+# fraction: far from the spot the robot faces where it walks, turning gently; near it
+# it turns to the aim, at no less than ``CREEP`` of full speed until on the spot.
+FAR = 0.5  # m
+CREEP = 0.25
+TURN_GAIN = (0.25, 1.0)  # turn fraction per radian of bearing, far and near
+MAX_TURN = 0.3
+
+
+class KickApproach(NamedTuple):
+    """The striker's approach-and-kick (scalars): the walk, the kick to fire now
+    (``NO_KICK`` while still approaching), its angle (rad, robot frame) and the spot
+    error (2,) m of the ball in the robot frame."""
+
+    walk: Walk
+    kick: jax.Array
+    angle: jax.Array
+    spot_error: jax.Array
+
+
+def _rot(a: jax.Array) -> jax.Array:
+    c, s = jnp.cos(a), jnp.sin(a)
+    return jnp.stack([jnp.stack([c, -s]), jnp.stack([s, c])])
+
+
+def _approach_walk(target: jax.Array, aim: jax.Array) -> Walk:
+    """Walk to ``target`` (2,) robot frame, m; near it turn by ``aim`` (rad)."""
+    dist = jnp.linalg.norm(target)
+    direction = jnp.arctan2(target[1], target[0])
+    face = jnp.where(dist > FAR, direction, aim)
+    speed = jnp.where(dist > 0.005, jnp.clip(dist / 0.15, CREEP, 1.0), 0.0)
+    gain = jnp.where(dist > FAR, TURN_GAIN[0], TURN_GAIN[1])
+    turn = jnp.clip(gain * wrap_angle(face), -MAX_TURN, MAX_TURN)
+    return Walk(direction, speed, turn, jnp.asarray(False))
+
+
+def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Array
+                  ) -> KickApproach:
+    """Walk to the point from which a kick sends the ball at the goal, and kick there.
+
+    ball_rel, goal_rel: (2,) robot frame, m; ball_speed () m/s. The kick is the one whose
+    direction (0 or +-45 degrees) is nearest the ball-to-goal direction, so the robot
+    turns at most 22.5 degrees. Its spot: the robot pose, turned by the remaining angle,
+    that has the ball at the kick's ``KICK_SPOT``. A robot not behind the spot (within a
+    45-degree cone behind it, along the shot) walks first to ``STANDOFF`` behind it,
+    passing beside the ball rather than through it. The kick fires when the ball is
+    within ``SPOT_TOLERANCE`` of its spot, the aim within ``AIM_TOLERANCE`` and the ball
+    slower than ``STILL_BALL``.
+    """
+    to_goal = goal_rel - ball_rel
+    shot = jnp.arctan2(to_goal[1], to_goal[0])
+    pick = jnp.where(jnp.abs(shot) <= jnp.pi / 8, 0, jnp.where(shot > 0, 1, 2))
+    kick, spot, tolerance = APPROACH_KICKS[pick], KICK_SPOT[pick], SPOT_TOLERANCE[pick]
+    aim = wrap_angle(shot - KICK_ANGLE[kick])  # the robot's turn still needed
+    # Kick frame: origin at the ball, x along the shot.
+    to_kick = _rot(-shot)
+    robot_k = to_kick @ -ball_rel
+    spot_k = _rot(KICK_ANGLE[kick]).T @ -spot
+    offset = robot_k - spot_k
+    behind = -offset[0] >= jnp.abs(offset[1]) - 0.03
+    side = jnp.where(robot_k[1] >= 0, 1.0, -1.0)
+    beside = (robot_k[0] > spot_k[0] - 0.05) & (jnp.abs(robot_k[1]) < 0.2)
+    waypoint = jnp.stack([spot_k[0] - STANDOFF,
+                          jnp.where(beside, side * 0.3, spot_k[1])])
+    target_k = jnp.where(behind, spot_k, waypoint)
+    target = ball_rel + _rot(shot) @ target_k
+    walk = _approach_walk(target, aim)
+    error = ball_rel - spot
+    ready = (jnp.all(jnp.abs(error) <= tolerance) & (jnp.abs(aim) <= AIM_TOLERANCE)
+             & (ball_speed < STILL_BALL))
+    return KickApproach(walk, jnp.where(ready, kick, NO_KICK).astype(jnp.int32),
+                        KICK_ANGLE[kick], error)

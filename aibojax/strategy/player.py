@@ -49,6 +49,10 @@ class StrategyParams:
     shoots (0: it never kicks and dribbles into the goal). random_hold_s: () float32 s.
     dribble_speed: () float32 in [0, 1], the holder's walk speed fraction;
     dribble_turn: () float32, its turn fraction per radian of the goal's bearing.
+    approach_kick: () bool, the robot going for the ball never grabs it: it walks behind
+    the ball and kicks it at the goal from a standing approach
+    (``behaviors.approach_kick``), the play of a robot whose walk with the ball under
+    the chin is too slow.
     """
 
     mode: jax.Array
@@ -58,17 +62,19 @@ class StrategyParams:
     random_hold_s: jax.Array
     dribble_speed: jax.Array
     dribble_turn: jax.Array
+    approach_kick: jax.Array
 
 
 def strategy_params(mode: int = FUZZY_TSD, fixed_attack: float = 0.5,
                     opponent_strength: float = 0.5, shoot_range: float = 1.8,
                     random_hold_s: float = 10.0, dribble_speed: float = 0.7,
-                    dribble_turn: float = 2.0) -> StrategyParams:
+                    dribble_turn: float = 2.0, approach_kick: bool = False) -> StrategyParams:
     return StrategyParams(
         mode=jnp.int32(mode), fixed_attack=jnp.float32(fixed_attack),
         opponent_strength=jnp.float32(opponent_strength),
         shoot_range=jnp.float32(shoot_range), random_hold_s=jnp.float32(random_hold_s),
         dribble_speed=jnp.float32(dribble_speed), dribble_turn=jnp.float32(dribble_turn),
+        approach_kick=jnp.bool_(approach_kick),
     )
 
 
@@ -196,12 +202,13 @@ def shot_or_block(sit: Situation, is_goalie: jax.Array, shoot_range: jax.Array,
 
 def walk_choice(sit: Situation, wm: wmlib.WorldModel, i_grab: jax.Array, looking: jax.Array,
                 slot_target: jax.Array, walk_speed: float, ball_decel: float,
-                params: StrategyParams, goal_depth: float) -> bh.Walk:
+                params: StrategyParams, goal_depth: float, kick_walk: bh.Walk) -> bh.Walk:
     """The walk: a holder dribbles at ``params.dribble_speed`` toward the middle of the
     goal (``goal_depth`` m behind the goal line: walking in with the ball scores),
     turning with the ball at ``params.dribble_turn`` per radian; the grabber walks to the
-    predicted meeting point; a robot that lost the ball turns in place looking; everyone
-    else walks to its formation slot (field frame (2,)) facing the ball."""
+    predicted meeting point (with ``params.approach_kick``, it walks ``kick_walk``, the
+    approach to the kick spot); a robot that lost the ball turns in place looking;
+    everyone else walks to its formation slot (field frame (2,)) facing the ball."""
     inside = wmlib.to_robot(wm.pose, sit.goal_xy + jnp.stack([sit.sign * goal_depth / 2, 0.0]))
     bearing = jnp.arctan2(inside[1], inside[0])
     dribble = bh.walk_to(inside, bearing, owns_ball=True, slow_radius=goal_depth)
@@ -210,6 +217,7 @@ def walk_choice(sit: Situation, wm: wmlib.WorldModel, i_grab: jax.Array, looking
     approach = bh.grab_approach(wm.pose[:2], sit.ball_xy, sit.ball_vel, sit.goal_xy,
                                 walk_speed, ball_decel)
     grab = bh.walk_to(wmlib.to_robot(wm.pose, approach), sit.ball_bearing, slow_radius=0.15)
+    grab = jax.tree.map(lambda k, g: jnp.where(params.approach_kick, k, g), kick_walk, grab)
     slot_walk = bh.walk_to(wmlib.to_robot(wm.pose, slot_target), sit.ball_bearing)
     look = bh.Walk(jnp.float32(0.0), jnp.float32(0.0), jnp.float32(0.6), jnp.asarray(False))
     choice = jnp.select([sit.holding, i_grab, looking], [0, 1, 2], 3)
@@ -236,6 +244,8 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
     def decide(params: StrategyParams, wm: wmlib.WorldModel, game: GameInfo) -> Command:
         i = game.player_index
         sit = situation(wm, game, half_length)
+        # A robot that plays approach-and-kick never takes the ball under its chin.
+        sit = sit._replace(holding=sit.holding & ~params.approach_kick)
         level = tsdlib.quantize_level(attack_level(params, tsd, game))
         team = bh.team_positions(wm, i)
         targets = formation_targets(tsd, level, sit, half_length, goal_width)
@@ -247,8 +257,12 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         kick, kick_angle = shot_or_block(sit, is_goalie, params.shoot_range, half_length,
                                          goal_width)
         looking = ~sit.ball_ok & ~sit.holding
+        approach = bh.approach_kick(sit.ball_rel, sit.goal_rel, jnp.linalg.norm(sit.ball_vel))
+        kicks_now = params.approach_kick & i_grab
+        kick = jnp.where(kicks_now, approach.kick, kick)
+        kick_angle = jnp.where(kicks_now, approach.angle, kick_angle)
         walk = walk_choice(sit, wm, i_grab, looking, targets[my_slot], walk_speed,
-                           ball_decel, params, field.goal_depth)
+                           ball_decel, params, field.goal_depth, approach.walk)
         head = jnp.where(looking, bh.head_scan(game.time),
                          jnp.clip(sit.ball_bearing, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT))
         return Command(
