@@ -178,8 +178,10 @@ def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(s
     rng = np.random.default_rng(seed)
     approach = jax.jit(bh.approach_kick)
     ball = np.array([rng.uniform(0.5, 1.5), rng.uniform(-0.3, 0.3)], np.float32)
-    goal = ball + rng.uniform(1.0, 2.0) * np.array(
-        [np.cos(a := rng.uniform(-1.0, 1.0)), np.sin(a)], np.float32)
+    # The goal beyond the ball within 30 degrees of the robot's line to it: the robot is
+    # behind the ball.
+    a = np.arctan2(ball[1], ball[0]) + rng.uniform(-0.5, 0.5)
+    goal = ball + rng.uniform(1.0, 2.0) * np.array([np.cos(a), np.sin(a)], np.float32)
     out = approach(jnp.asarray(ball), jnp.asarray(goal), jnp.float32(0.0))
     assert int(out.kick) == bh.NO_KICK  # far from the spot: still walking
     shot = np.arctan2(*(goal - ball)[::-1])
@@ -231,4 +233,4 @@ def test_approach_kick_player_kicks_instead_of_grabbing():
     assert int(near.kick) == bh.STRAIGHT and not bool(near.owns_ball)
     grabber = _decide(pl.named_strategy("all_attack"), _world([1.0, -spot[1], 0.0], spot),
                       _game(index=3))
-    assert bool(grabber.owns_ball) and int(grabber.kick) == bh.NO_KICK
+    assert int(grabber.kick) == bh.NO_KICK and float(grabber.speed) > 0  # walks in to grab

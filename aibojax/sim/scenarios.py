@@ -40,9 +40,10 @@ from aibojax.localization import LocalizationParams, make_localizer
 from aibojax.localization.observation import empty_percepts
 from aibojax.localization.scenario import FIVE_POINTS, recovery_steps, run_localizer
 from aibojax.localization.scenario import Run as LocRun
+from aibojax.match import referee
 from aibojax.motion.controller import learned_controller
 from aibojax.sim import closed_loop as loop
-from aibojax.sim.scene import build_scene
+from aibojax.sim.scene import BALL_QPOS, BALL_QVEL, build_scene
 from aibojax.stats import wilson_interval
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
@@ -85,6 +86,9 @@ class ScenarioConfig:
     dribble_speed: walk speed fraction while holding the ball (at 0.7 and more the
     robot walks over the held ball); dribble_turn: turn fraction per radian of the goal's
     bearing while holding it (sharp turns lose the ball under the body).
+    ball_out (striker): a ball out of the field (over a side line, or over the goal line
+    beside the goal) is put back at rest as the match referee does
+    (``aibojax.match.referee``): 1 m from where it left, toward the striker's own goal.
     batch (C MuJoCo path): worlds run at once (0: all); stop_scored (striker, C MuJoCo
     path): a batch stops once every world in it has scored, and its trace repeats each
     world's last frame from then on (the scoring times stand; the CPU is saved).
@@ -110,6 +114,7 @@ class ScenarioConfig:
     shoot_range: float = field(default=0.0, metadata=non_negative())
     dribble_speed: float = field(default=0.5, metadata=positive())
     dribble_turn: float = field(default=0.3, metadata=positive())
+    ball_out: bool = True
     batch: int = field(default=0, metadata=non_negative())
     stop_scored: bool = False
 
@@ -142,7 +147,9 @@ class Trace:
     lost: () bool; sensing: () bool, localization asked for more sensing; ball_seen: ()
     bool, vision found the ball; ball_visible: () float32 visible fraction of the ball in
     the true image; holding: () bool, the motion controller holds the ball under the
-    chin; goal: () int32 +1 a goal at +x, -1 at -x, 0 none (this frame); kick: () int32
+    chin; goal: () int32 +1 a goal at +x, -1 at -x, 0 none (this frame); out: () bool the
+    ball is out of the field (put back after this frame where the config says so);
+    kick: () int32
     the kick the robot commanded this frame (``NO_KICK`` none); ball_belief: (2,) m, the
     ball where the robot's belief holds it, robot frame; odometry: (3,)
     what the robot's odometry read; seen: the
@@ -159,6 +166,7 @@ class Trace:
     ball_visible: jax.Array
     holding: jax.Array
     goal: jax.Array
+    out: jax.Array
     kick: jax.Array
     ball_belief: jax.Array
     odometry: jax.Array
@@ -261,9 +269,26 @@ def _record(world: loop.LoopWorld, state: loop.LoopState, info: loop.StepInfo) -
                  ball=ball, lost=state.agents.lost[0], sensing=state.agents.sensing[0],
                  ball_seen=state.agents.ball_seen[0],
                  ball_visible=info.ball_visible[0], holding=state.motion.holding[0],
-                 goal=_goal(ball, fieldlib.DEFAULT_FIELD), kick=state.command.kick[0],
+                 goal=_goal(ball, fieldlib.DEFAULT_FIELD),
+                 out=referee.ball_out(ball[:2], fieldlib.DEFAULT_FIELD),
+                 kick=state.command.kick[0],
                  ball_belief=_belief_ball(state.agents.belief)[0], odometry=info.odometry[0],
                  seen=jax.tree.map(lambda x: x[0], state.agents.seen))
+
+
+def _put_back(cfg: ScenarioConfig, ball: jax.Array, out: jax.Array) -> jax.Array:
+    """(..., 2) where the ball (..., 3) goes after a frame (``out`` (...,) bool; the
+    striker attacks +x, so an out ball moves back toward -x)."""
+    to = referee.replacement_point(ball[..., :2], jnp.float32(1.0), fieldlib.DEFAULT_FIELD)
+    return jnp.where((out & (cfg.name == "striker") & cfg.ball_out)[..., None], to,
+                     ball[..., :2])
+
+
+def _place_ball(world: loop.LoopWorld, data, xy):
+    """The ball's free joint moved to ``xy`` (2,) on the carpet, at rest."""
+    r = fieldlib.DEFAULT_FIELD.ball_radius
+    qpos = data.qpos.at[BALL_QPOS.start:BALL_QPOS.start + 3].set(jnp.append(xy, r))
+    return data.replace(qpos=qpos, qvel=data.qvel.at[BALL_QVEL].set(0.0))
 
 
 def _belief_ball(belief) -> jax.Array:
@@ -291,7 +316,12 @@ def run_world(world: loop.LoopWorld, cfg: ScenarioConfig, key: jax.Array, qpos: 
         data = jax.lax.cond(k == when, lambda d: _teleport(world, d, kidnap), lambda d: d,
                             state.data)
         state, info = loop.step(world, state.replace(data=data), _game(cfg, state))
-        return state, _record(world, state, info)
+        rec = _record(world, state, info)
+        to = _put_back(cfg, rec.ball, rec.out)
+        moved = jnp.any(to != rec.ball[:2])
+        state = state.replace(data=jax.lax.cond(moved, lambda d: _place_ball(world, d, to),
+                                                lambda d: d, state.data))
+        return state, rec
 
     return jax.lax.scan(frame, state, jnp.arange(cfg.frames))[1]
 
@@ -337,6 +367,14 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
             phys[:, 1 + nq + v.start:1 + nq + v.start + 6] = 0.0
         phys, state, info = physics.frame(phys, state, tick)
         records.append(record(state, info))
+        out = np.asarray(records[-1].out) & (cfg.name == "striker") & cfg.ball_out
+        if out.any():  # the referee puts the ball back (FULLPHYSICS: time, qpos, qvel)
+            ball = np.asarray(records[-1].ball)
+            phys = phys.copy()
+            phys[out, 1 + BALL_QPOS.start:1 + BALL_QPOS.start + 2] = np.asarray(
+                _put_back(cfg, jnp.asarray(ball), jnp.asarray(out)))[out]
+            phys[out, 1 + BALL_QPOS.start + 2] = fieldlib.DEFAULT_FIELD.ball_radius
+            phys[out, 1 + nq + BALL_QVEL.start:1 + nq + BALL_QVEL.stop] = 0.0
         scored |= np.asarray(records[-1].goal) == 1
     return jax.tree.map(lambda *x: np.stack([np.asarray(a) for a in x], axis=1), *records)
 
@@ -460,6 +498,7 @@ def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
     settled = err[:, min(int(2 / dt), t // 2):]
     visible = np.asarray(trace.ball_visible) > 0.5
     seen = np.asarray(trace.ball_seen)
+    kick = np.asarray(trace.kick)
     n = int(success.sum())
     return {
         "scenario": cfg.name, "localization": cfg.localization, "worlds": w,
@@ -474,4 +513,6 @@ def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
         "sensing_fraction": float(np.asarray(trace.sensing).mean()),
         "ball_recall": float(seen[visible].mean()) if visible.any() else None,
         "ball_visible_frames": int(visible.sum()),
+        "ball_out_frames": int(np.asarray(trace.out).sum()),
+        "kicks": int(np.sum((kick[:, 1:] >= 0) & (kick[:, :-1] < 0)) + np.sum(kick[:, 0] >= 0)),
     }

@@ -245,9 +245,13 @@ STANDOFF = 0.25  # m behind the spot a robot not yet behind the ball walks to fi
 STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave the spot)
 # The approach's walk. The learned walk in physics follows a forward walk closely but
 # loses most of its speed to any large turn share, and barely moves at a small speed
-# fraction: far from the spot the robot faces where it walks, turning gently; near it
-# it turns to the aim, at no less than ``CREEP`` of full speed until on the spot.
+# fraction; it turns in place well (about 2 rad/s at 0.4 of the top turn rate). Far from
+# the spot the robot faces where it walks, turning gently, and first turns in place
+# toward a target more than ``TURN_FIRST`` off its heading; near it, it turns to the
+# aim, at no less than ``CREEP`` of full speed until on the spot.
 FAR = 0.5  # m
+TURN_FIRST = 0.6  # rad
+TURN_IN_PLACE = 0.4
 CREEP = 0.25
 TURN_GAIN = (0.25, 1.0)  # turn fraction per radian of bearing, far and near
 MAX_TURN = 0.3
@@ -277,7 +281,10 @@ def _approach_walk(target: jax.Array, aim: jax.Array) -> Walk:
     speed = jnp.where(dist > 0.005, jnp.clip(dist / 0.15, CREEP, 1.0), 0.0)
     gain = jnp.where(dist > FAR, TURN_GAIN[0], TURN_GAIN[1])
     turn = jnp.clip(gain * wrap_angle(face), -MAX_TURN, MAX_TURN)
-    return Walk(direction, speed, turn, jnp.asarray(False))
+    in_place = (dist > FAR) & (jnp.abs(direction) > TURN_FIRST)
+    return Walk(direction, jnp.where(in_place, 0.0, speed),
+                jnp.where(in_place, TURN_IN_PLACE * jnp.sign(direction), turn),
+                jnp.asarray(False))
 
 
 def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Array
