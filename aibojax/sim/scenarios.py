@@ -277,11 +277,10 @@ def _record(world: loop.LoopWorld, state: loop.LoopState, info: loop.StepInfo) -
 
 
 def _put_back(cfg: ScenarioConfig, ball: jax.Array, out: jax.Array) -> jax.Array:
-    """(..., 2) where the ball (..., 3) goes after a frame (``out`` (...,) bool; the
-    striker attacks +x, so an out ball moves back toward -x)."""
-    to = referee.replacement_point(ball[..., :2], jnp.float32(1.0), fieldlib.DEFAULT_FIELD)
-    return jnp.where((out & (cfg.name == "striker") & cfg.ball_out)[..., None], to,
-                     ball[..., :2])
+    """(2,) where the ball (3,) goes after a frame (``out`` () bool; the striker attacks
+    +x, so an out ball moves back toward -x)."""
+    to = referee.replacement_point(ball[:2], jnp.float32(1.0), fieldlib.DEFAULT_FIELD)
+    return jnp.where(out & (cfg.name == "striker") & cfg.ball_out, to, ball[:2])
 
 
 def _place_ball(world: loop.LoopWorld, data, xy):
@@ -371,8 +370,8 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
         if out.any():  # the referee puts the ball back (FULLPHYSICS: time, qpos, qvel)
             ball = np.asarray(records[-1].ball)
             phys = phys.copy()
-            phys[out, 1 + BALL_QPOS.start:1 + BALL_QPOS.start + 2] = np.asarray(
-                _put_back(cfg, jnp.asarray(ball), jnp.asarray(out)))[out]
+            phys[out, 1 + BALL_QPOS.start:1 + BALL_QPOS.start + 2] = np.asarray(jax.vmap(
+                functools.partial(_put_back, cfg))(jnp.asarray(ball), jnp.asarray(out)))[out]
             phys[out, 1 + BALL_QPOS.start + 2] = fieldlib.DEFAULT_FIELD.ball_radius
             phys[out, 1 + nq + BALL_QVEL.start:1 + nq + BALL_QVEL.stop] = 0.0
         scored |= np.asarray(records[-1].goal) == 1
