@@ -7,6 +7,14 @@ belief drawn over the truth.
     aibojax scenarios --methods plpdl,mcl_srl,oracle name=kidnap
     python eval/eval_scenarios.py ...   (the same)
 
+The striker target run, on a GPU (MJX physics, every world in one batch):
+
+    python eval/eval_scenarios.py --methods plpdl,oracle --no-video --out out/scenarios/striker \
+        name=striker start=behind_ball known_start=true worlds=1024 seconds=20 physics=mjx
+
+On the CPU (C MuJoCo): ``physics=mujoco batch=4 stop_scored=true`` runs four worlds at a
+time and stops a batch once all four have scored.
+
 Writes ``summary.json``, ``<name>.png`` and ``<name>_<method>.gif`` into ``--out``
 (with ``--save-traces`` also ``<name>_<method>_trace.npz``).
 """
