@@ -125,7 +125,7 @@ def run(cfg: sc.ScenarioConfig, args) -> int:
     results = []
     for m in tqdm(methods, desc=f"{cfg.name}: methods", disable=not progress):
         c = dataclasses.replace(cfg, localization=m)
-        trace = sc.run(c)
+        trace = sc.run(c, progress=progress)
         results.append(sc.summarize(c, trace))
         if args.save_traces:
             sc.save_trace(out / f"{cfg.name}_{m}_trace.npz", trace)
