@@ -11,7 +11,7 @@ from aibojax.config import ConfigError
 from aibojax.sim import scenarios as sc
 
 SLOW = pytest.mark.skipif(not os.environ.get("AIBOJAX_SLOW_TESTS"),
-                          reason="32 worlds x 20 s of the closed loop: about N min of CPU; "
+                          reason="32 worlds x 20 s of the closed loop: about 10 min of CPU; "
                                  "AIBOJAX_SLOW_TESTS=1 runs it")
 
 
