@@ -269,6 +269,7 @@ class KickApproach(NamedTuple):
 
 
 def _rot(a: jax.Array) -> jax.Array:
+    """(2, 2) the rotation by ``a`` rad."""
     c, s = jnp.cos(a), jnp.sin(a)
     return jnp.stack([jnp.stack([c, -s]), jnp.stack([s, c])])
 
