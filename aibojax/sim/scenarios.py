@@ -33,15 +33,17 @@ from tqdm import tqdm
 from aibojax import distributed
 from aibojax import field as fieldlib
 from aibojax.agent import AgentConfig, make_agent
+from aibojax.belief import model as wmlib
 from aibojax.config import ConfigError, checked, non_negative, one_of, positive
 from aibojax.io.common import atomic_write_bytes
 from aibojax.localization import LocalizationParams, make_localizer
 from aibojax.localization.observation import empty_percepts
 from aibojax.localization.scenario import FIVE_POINTS, recovery_steps, run_localizer
 from aibojax.localization.scenario import Run as LocRun
+from aibojax.match import referee
 from aibojax.motion.controller import learned_controller
 from aibojax.sim import closed_loop as loop
-from aibojax.sim.scene import build_scene
+from aibojax.sim.scene import BALL_QPOS, BALL_QVEL, build_scene
 from aibojax.stats import wilson_interval
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
@@ -75,12 +77,21 @@ class ScenarioConfig:
     noise: a baseline, not a sensor) or "commanded" (the commanded walk, which this
     physics does not follow closely). recovered_hold: s the kidnapped belief must stay within
     ``recovered_within`` to count as recovered.
-    shoot_range: m (striker, goalie), a robot holding the ball kicks within this distance
+    play (striker, goalie): "kick" (default), the robot going for the ball walks behind
+    it and kicks it at the goal from a standing approach (``behaviors.approach_kick``);
+    "dribble", it takes the ball under the chin and walks it in (the next three fields).
+    shoot_range: m, a robot holding the ball kicks within this distance
     of the goal; 0 (the default) never kicks and dribbles into the goal (a kick played
     from the chin rolls the ball under 0.2 m in physics, with either servo model).
     dribble_speed: walk speed fraction while holding the ball (at 0.7 and more the
     robot walks over the held ball); dribble_turn: turn fraction per radian of the goal's
     bearing while holding it (sharp turns lose the ball under the body).
+    ball_out (striker): a ball out of the field (over a side line, or over the goal line
+    beside the goal) is put back at rest as the match referee does
+    (``aibojax.match.referee``): 1 m from where it left, toward the striker's own goal.
+    batch (C MuJoCo path): worlds run at once (0: all); stop_scored (striker, C MuJoCo
+    path): a batch stops once every world in it has scored, and its trace repeats each
+    world's last frame from then on (the scoring times stand; the CPU is saved).
     """
 
     name: str = field(default="striker", metadata=one_of(*SCENARIOS))
@@ -99,9 +110,13 @@ class ScenarioConfig:
     lost_spread: float = field(default=1.0, metadata=positive())
     odometry: str = field(default="legs", metadata=one_of(*loop.ODOMETRY))
     recovered_hold: float = field(default=1.0, metadata=non_negative())
+    play: str = field(default="kick", metadata=one_of("kick", "dribble"))
     shoot_range: float = field(default=0.0, metadata=non_negative())
     dribble_speed: float = field(default=0.5, metadata=positive())
     dribble_turn: float = field(default=0.3, metadata=positive())
+    ball_out: bool = True
+    batch: int = field(default=0, metadata=non_negative())
+    stop_scored: bool = False
 
     def __post_init__(self):
         lo, hi = self.shot_speed
@@ -132,7 +147,11 @@ class Trace:
     lost: () bool; sensing: () bool, localization asked for more sensing; ball_seen: ()
     bool, vision found the ball; ball_visible: () float32 visible fraction of the ball in
     the true image; holding: () bool, the motion controller holds the ball under the
-    chin; goal: () int32 +1 a goal at +x, -1 at -x, 0 none (this frame); odometry: (3,)
+    chin; goal: () int32 +1 a goal at +x, -1 at -x, 0 none (this frame); out: () bool the
+    ball is out of the field (put back after this frame where the config says so);
+    kick: () int32
+    the kick the robot commanded this frame (``NO_KICK`` none); ball_belief: (2,) m, the
+    ball where the robot's belief holds it, robot frame; odometry: (3,)
     what the robot's odometry read; seen: the
     ``LandmarkObservations`` its vision gave localization (with ``odometry``, the inputs
     to replay its localization: ``replay_localization``).
@@ -147,6 +166,9 @@ class Trace:
     ball_visible: jax.Array
     holding: jax.Array
     goal: jax.Array
+    out: jax.Array
+    kick: jax.Array
+    ball_belief: jax.Array
     odometry: jax.Array
     seen: LandmarkObservations
 
@@ -156,7 +178,7 @@ def _player(cfg: ScenarioConfig):
         return make_waypoint_player(FIVE_POINTS), jnp.zeros(())
     strategy = pl.named_strategy("fuzzy_tsd").replace(
         shoot_range=jnp.float32(cfg.shoot_range), dribble_speed=jnp.float32(cfg.dribble_speed),
-        dribble_turn=jnp.float32(cfg.dribble_turn))
+        dribble_turn=jnp.float32(cfg.dribble_turn), approach_kick=jnp.bool_(cfg.play == "kick"))
     return pl.make_default_player(tsdlib.build_tsd()), strategy
 
 
@@ -247,8 +269,31 @@ def _record(world: loop.LoopWorld, state: loop.LoopState, info: loop.StepInfo) -
                  ball=ball, lost=state.agents.lost[0], sensing=state.agents.sensing[0],
                  ball_seen=state.agents.ball_seen[0],
                  ball_visible=info.ball_visible[0], holding=state.motion.holding[0],
-                 goal=_goal(ball, fieldlib.DEFAULT_FIELD), odometry=info.odometry[0],
+                 goal=_goal(ball, fieldlib.DEFAULT_FIELD),
+                 out=referee.ball_out(ball[:2], fieldlib.DEFAULT_FIELD),
+                 kick=state.command.kick[0],
+                 ball_belief=_belief_ball(state.agents.belief)[0], odometry=info.odometry[0],
                  seen=jax.tree.map(lambda x: x[0], state.agents.seen))
+
+
+def _put_back(cfg: ScenarioConfig, ball: jax.Array, out: jax.Array) -> jax.Array:
+    """(2,) where the ball (3,) goes after a frame (``out`` () bool; the striker attacks
+    +x, so an out ball moves back toward -x)."""
+    to = referee.replacement_point(ball[:2], jnp.float32(1.0), fieldlib.DEFAULT_FIELD)
+    return jnp.where(out & (cfg.name == "striker") & cfg.ball_out, to, ball[:2])
+
+
+def _place_ball(world: loop.LoopWorld, data, xy):
+    """The ball's free joint moved to ``xy`` (2,) on the carpet, at rest."""
+    r = fieldlib.DEFAULT_FIELD.ball_radius
+    qpos = data.qpos.at[BALL_QPOS.start:BALL_QPOS.start + 3].set(jnp.append(xy, r))
+    return data.replace(qpos=qpos, qvel=data.qvel.at[BALL_QVEL].set(0.0))
+
+
+def _belief_ball(belief) -> jax.Array:
+    """(R, 2) the ball in each robot's belief, robot frame (players may wrap the world
+    model in their belief)."""
+    return getattr(belief, "wm", belief).rel[:, wmlib.BALL]
 
 
 def kidnap_frame(cfg: ScenarioConfig) -> int:
@@ -270,7 +315,12 @@ def run_world(world: loop.LoopWorld, cfg: ScenarioConfig, key: jax.Array, qpos: 
         data = jax.lax.cond(k == when, lambda d: _teleport(world, d, kidnap), lambda d: d,
                             state.data)
         state, info = loop.step(world, state.replace(data=data), _game(cfg, state))
-        return state, _record(world, state, info)
+        rec = _record(world, state, info)
+        to = _put_back(cfg, rec.ball, rec.out)
+        moved = jnp.any(to != rec.ball[:2])
+        state = state.replace(data=jax.lax.cond(moved, lambda d: _place_ball(world, d, to),
+                                                lambda d: d, state.data))
+        return state, rec
 
     return jax.lax.scan(frame, state, jnp.arange(cfg.frames))[1]
 
@@ -290,7 +340,8 @@ def _compiled_frame(world: loop.LoopWorld, cfg: ScenarioConfig):
 def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos: np.ndarray,
                ball_vel: np.ndarray, kidnap: np.ndarray, progress: bool = True) -> Trace:
     """Every world through the C MuJoCo path (``closed_loop.MujocoPhysics``): the same
-    frames as ``run_world``, with physics on CPU threads. Returns (W, T) records."""
+    frames as ``run_world``, with physics on CPU threads. Returns (W, T) records (with
+    ``cfg.stop_scored``, those after every world scored repeat the last one)."""
     init, tick, record, physics = _compiled_frame(world, cfg)
     qvel = np.zeros((len(qpos), world.scene.model.nv))
     qvel[:, 0:2] = ball_vel
@@ -300,8 +351,12 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
     v = world.scene.robot_qvel(0)
     nq = world.scene.model.nq
     records = []
+    scored = np.zeros(len(qpos), bool)
     for k in tqdm(range(cfg.frames), desc=f"{cfg.name} ({cfg.localization})", unit="frame",
                   disable=not progress):
+        if cfg.stop_scored and cfg.name == "striker" and scored.all():
+            records.append(records[-1])
+            continue
         if k == kidnap_frame(cfg):  # FULLPHYSICS layout: time, qpos, qvel, ...
             phys = phys.copy()
             phys[:, 1 + q.start:1 + q.start + 2] = kidnap[:, :2]
@@ -311,6 +366,15 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
             phys[:, 1 + nq + v.start:1 + nq + v.start + 6] = 0.0
         phys, state, info = physics.frame(phys, state, tick)
         records.append(record(state, info))
+        out = np.asarray(records[-1].out) & (cfg.name == "striker") & cfg.ball_out
+        if out.any():  # the referee puts the ball back (FULLPHYSICS: time, qpos, qvel)
+            ball = np.asarray(records[-1].ball)
+            phys = phys.copy()
+            phys[out, 1 + BALL_QPOS.start:1 + BALL_QPOS.start + 2] = np.asarray(jax.vmap(
+                functools.partial(_put_back, cfg))(jnp.asarray(ball), jnp.asarray(out)))[out]
+            phys[out, 1 + BALL_QPOS.start + 2] = fieldlib.DEFAULT_FIELD.ball_radius
+            phys[out, 1 + nq + BALL_QVEL.start:1 + nq + BALL_QVEL.stop] = 0.0
+        scored |= np.asarray(records[-1].goal) == 1
     return jax.tree.map(lambda *x: np.stack([np.asarray(a) for a in x], axis=1), *records)
 
 
@@ -337,11 +401,19 @@ def run(cfg: ScenarioConfig, world: loop.LoopWorld | None = None,
         jnp.arange(cfg.worlds))
     if cfg.resolved_physics == "mujoco":
         # The robots' ticks run sharded over the devices (keys sharded, so is the state
-        # grown from them); C MuJoCo steps the padded worlds on the host.
-        size = distributed.padded_size(cfg.worlds)
-        trace = run_mujoco(world, cfg, distributed.shard(keys, size), *distributed.pad(
-            (qpos, vels, kidnaps), size), progress)
-        return jax.tree.map(lambda x: x[:cfg.worlds], trace)
+        # grown from them); C MuJoCo steps the padded worlds on the host. Batches of
+        # ``cfg.batch`` worlds (the last one padded) share one compiled tick.
+        step = cfg.batch or cfg.worlds
+        size = distributed.padded_size(step)
+        traces = []
+        for b in tqdm(range(0, cfg.worlds, step), desc="batches", unit="batch",
+                      disable=not progress or step >= cfg.worlds):
+            part = slice(b, b + step)
+            n = len(qpos[part])
+            trace = run_mujoco(world, cfg, distributed.shard(keys[part], size), *distributed.pad(
+                (qpos[part], vels[part], kidnaps[part]), size), progress)
+            traces.append(jax.tree.map(lambda x, n=n: x[:n], trace))
+        return jax.tree.map(lambda *x: np.concatenate(x), *traces)
     batch = (keys, qpos.astype(np.float32), vels.astype(np.float32),
              kidnaps.astype(np.float32))
     return distributed.batch_map(lambda b: run_world(world, cfg, *b), batch)
@@ -425,6 +497,7 @@ def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
     settled = err[:, min(int(2 / dt), t // 2):]
     visible = np.asarray(trace.ball_visible) > 0.5
     seen = np.asarray(trace.ball_seen)
+    kick = np.asarray(trace.kick)
     n = int(success.sum())
     return {
         "scenario": cfg.name, "localization": cfg.localization, "worlds": w,
@@ -439,4 +512,6 @@ def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
         "sensing_fraction": float(np.asarray(trace.sensing).mean()),
         "ball_recall": float(seen[visible].mean()) if visible.any() else None,
         "ball_visible_frames": int(visible.sum()),
+        "ball_out_frames": int(np.asarray(trace.out).sum()),
+        "kicks": int(np.sum((kick[:, 1:] >= 0) & (kick[:, :-1] < 0)) + np.sum(kick[:, 0] >= 0)),
     }
