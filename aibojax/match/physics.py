@@ -38,7 +38,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
-from mujoco import mjx
 from tqdm import tqdm
 
 from aibojax import field as fieldlib
@@ -52,7 +51,7 @@ from aibojax.match.config import CommConfig, probe_lead
 from aibojax.motion.controller import FALL_UP_Z, learned_controller
 from aibojax.robot import constants as C
 from aibojax.sim import closed_loop as loop
-from aibojax.sim.scene import build_scene
+from aibojax.sim.scene import SCENE_SETTINGS, build_scene
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
 from aibojax.types import GameInfo
@@ -68,7 +67,9 @@ class PhysicsMatchConfig:
     touch_radius: m, a robot whose torso centre is this close to the ball touches it
     (the team that touched last decides where an out ball goes). down_seconds: s a robot
     may stay fallen (its get-up skills take at most about 4 s) before the referee
-    removes it for removal_seconds."""
+    removes it for removal_seconds. physics: the scene's physics settings
+    (``aibojax.sim.scene.SCENE_SETTINGS``): "scene_fast" (Newton) for C MuJoCo on the CPU,
+    "scene_cg" (conjugate gradients, no nv x nv factorization) for MJX on accelerators."""
 
     per_side: int = field(default=2, metadata=in_range(1, 4))
     half_seconds: float = field(default=600.0, metadata=positive())
@@ -79,6 +80,7 @@ class PhysicsMatchConfig:
     touch_radius: float = field(default=0.25, metadata=positive())
     down_seconds: float = field(default=8.0, metadata=positive())
     removal_seconds: float = field(default=referee.REMOVAL_SECONDS, metadata=positive())
+    physics: str = field(default="scene_fast", metadata=one_of(*SCENE_SETTINGS))
 
     @property
     def num_robots(self) -> int:
@@ -257,7 +259,8 @@ class PhysicsMatch:
         agent = make_agent(player, load_default_tables(),
                            AgentConfig(localization=cfg.localization,
                                        localization_size=cfg.localization_size))
-        self.world = loop.LoopWorld.create(build_scene(cfg.num_robots), agent,
+        self.world = loop.LoopWorld.create(
+            build_scene(cfg.num_robots, SCENE_SETTINGS[cfg.physics]), agent,
                                            learned_controller())
         n, k = cfg.num_robots, cfg.per_side
         team = np.arange(n) // k
@@ -382,8 +385,7 @@ class PhysicsMatch:
         state = loop.advance(self.world, state)
         ref, ev = self.judge(ms.ref, state, params)
         qpos, qvel = apply_events(self.world.scene, state.data.qpos, state.data.qvel, ev)
-        data = state.data.replace(qpos=qpos, qvel=qvel)
-        data = mjx.forward(self.world.mjx_model, data)
+        data = loop.refresh_kinematics(self.world, state.data.replace(qpos=qpos, qvel=qvel))
         state = self.reset_placed(state.replace(data=data), ev)
         return MatchState(loop=state, ref=ref, comm=comm)
 

@@ -234,18 +234,31 @@ def step(world: LoopWorld, state: LoopState, game: GameInfo,
 
 def advance(world: LoopWorld, state: LoopState) -> LoopState:
     """One camera frame of the motion controller and MJX physics on the robots' last
-    commands (the part of ``step`` after the tick)."""
-    data, motion, velocity = state.data, state.motion, state.velocity
-    legs = jnp.zeros((world.num_robots, 3))
-    for _ in range(MOTION_FRAMES):
+    commands (the part of ``step`` after the tick). The motion frames are a ``lax.scan``
+    (one copy of the physics step in the program, not ``MOTION_FRAMES``)."""
+    def motion_frame(carry, _):
+        data, motion, velocity, legs = carry
         motion, ctrl, velocity = motion_targets(world, data, motion, state.command)
-        before = data
-        data = jax.lax.fori_loop(0, world.scene.substeps,
-                                 lambda _, d: mjx.step(world.mjx_model, d), data.replace(ctrl=ctrl))
-        legs = compose_motion(legs, leg_increments(world, before, data))
+        after = jax.lax.fori_loop(0, world.scene.substeps,
+                                  lambda _, d: mjx.step(world.mjx_model, d),
+                                  data.replace(ctrl=ctrl))
+        after = refresh_kinematics(world, after)
+        return (after, motion, velocity, compose_motion(legs, leg_increments(world, data, after))
+                ), None
+
+    carry = (state.data, state.motion, state.velocity, jnp.zeros((world.num_robots, 3)))
+    (data, motion, velocity, legs), _ = jax.lax.scan(motion_frame, carry, None,
+                                                     length=MOTION_FRAMES)
     moved = legs if world.odometry == "legs" else relative_motion(
         data_poses(world, state.data), data_poses(world, data))
     return state.replace(data=data, motion=motion, velocity=velocity, moved=moved)
+
+
+def refresh_kinematics(world: LoopWorld, data: mjx.Data) -> mjx.Data:
+    """``data`` with body and camera poses computed for its ``qpos`` (``mjx.step`` leaves
+    those of the state before its integration), as the C MuJoCo path's ``kinematics``
+    gives them to the sensors and the controller."""
+    return mjx.camlight(world.mjx_model, mjx.kinematics(world.mjx_model, data))
 
 
 def leg_increments(world: LoopWorld, before, after) -> jax.Array:
