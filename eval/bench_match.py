@@ -9,9 +9,11 @@
 every robot renders, sees, localizes, decides and walks) over ``--frames`` camera frames
 of 32 ms and scales to a full match (2 x 600 s = 37,500 frames), with the abstract engine
 at the same batch sizes in the same run for the ratio. ``--path mujoco`` (default) is the
-C MuJoCo path (robots' ticks jitted, physics on CPU threads); ``--path mjx`` is one
-jitted, vmapped ``lax.fori_loop`` of ``PhysicsMatch.step`` (for GPUs; its compile time is
-reported apart). CPU defaults: 4v4, sizes 1,2, 8 frames; GPU (mjx): sizes 1,64,256,1024.
+C MuJoCo path (robots' ticks jitted, physics on CPU threads, scene settings
+``scene_fast``); ``--path mjx`` is one jitted ``lax.fori_loop`` of the vmapped
+``PhysicsMatch.step`` (for GPUs, ``scene_cg``; its compile time is reported apart, and
+``--profile`` adds the time of each stage of a frame run alone). CPU defaults: 4v4,
+sizes 1,2, 8 frames; GPU: sizes 1,64,256,1024.
 
 Each batch is one jitted ``vmap`` of ``MatchSimulator.play`` (one ``lax.scan`` over the
 ticks), sharded over every device (``aibojax.distributed``). Compile time is measured
@@ -29,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import platform
 import sys
 import time
@@ -38,7 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax import distributed
-from aibojax.benchmark import print_table, write_report
+from aibojax.benchmark import compile_and_time, print_table, write_report
 from aibojax.config import ConfigError, load_config
 from aibojax.match.abstract import MatchSimulator
 from aibojax.match.config import MatchConfig, MatchJobConfig
@@ -90,36 +93,74 @@ def bench_physics(args, batch: int, frames: int) -> dict:
     ``frames`` camera frames on ``args.path``."""
     from aibojax.match import physics as ph
 
-    match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=args.per_side))
+    match = _physics_match(args.per_side, args.path)
     one = match.params(named_strategy("fuzzy_tsd"), named_strategy("all_attack"))
     params = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), one)
     keys = jax.random.split(jax.random.key(0), batch)
     full_frames = 2 * ph.PhysicsMatchConfig().half_frames
+    row = {"batch": batch, "frames": frames}
     if args.path == "mujoco":
         t0 = time.perf_counter()
         ph.run_mujoco(match, keys, params, frames=1, progress=False)  # compiles
-        compile_s = time.perf_counter() - t0
+        row["compile_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         ref, _ = ph.run_mujoco(match, keys, params, frames=frames, progress=False)
-        run_s = time.perf_counter() - t0
+        row["run_s"] = time.perf_counter() - t0
     else:
-        def play(k, p):
-            ms = match.init(k, p)
-            return jax.lax.fori_loop(0, frames, lambda _, s: match.step(s, p), ms).ref
+        # One program for the kick-off and any number of frames (a traced trip count):
+        # timed at 0 frames and at ``frames``, the difference is the frames' time.
+        def play(k, p, n):
+            return match.run_batch(jax.vmap(match.init)(k, p), p, n)[0]
 
         t0 = time.perf_counter()
-        compiled = jax.jit(jax.vmap(play)).lower(keys, params).compile()
-        compile_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        ref = jax.block_until_ready(compiled(keys, params))
-        run_s = time.perf_counter() - t0
+        compiled = jax.jit(play).lower(keys, params, jnp.int32(0)).compile()
+        row["compile_s"] = time.perf_counter() - t0
+        for n in (0, frames):
+            t0 = time.perf_counter()
+            ms = jax.block_until_ready(compiled(keys, params, jnp.int32(n)))
+            row["kickoff_s" if n == 0 else "run_s"] = time.perf_counter() - t0
+        row["run_s"] -= row["kickoff_s"]
+        ref = ms.ref
+        if args.profile:
+            row.update(_stage_profile(match, ms, params))
     if int(np.asarray(ref.frame).min()) != frames:
         raise RuntimeError(f"a match stopped before {frames} frames: {ref.frame}")
-    frames_per_s = batch * frames / run_s
-    return {"batch": batch, "frames": frames, "compile_s": compile_s, "run_s": run_s,
-            "match_frames_per_s": frames_per_s,
+    frames_per_s = batch * frames / row["run_s"]
+    return {**row, "match_frames_per_s": frames_per_s,
             "robot_frames_per_s": 2 * args.per_side * frames_per_s,
             "full_matches_per_min": 60.0 * frames_per_s / full_frames}
+
+
+@functools.lru_cache(maxsize=2)
+def _physics_match(per_side: int, path: str):
+    from aibojax.match import physics as ph
+
+    return ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=per_side,
+                                                 physics=ph.PATH_SETTINGS[path]))
+
+
+def _stage_profile(match, ms, params) -> dict:
+    """ms per camera frame of the whole batch in each stage of ``PhysicsMatch.step`` run
+    alone on the batch's states: the robots' tick (render, vision, localization, belief,
+    decision, radio), the motion controller and physics (``closed_loop.advance``), and
+    the referee with its teleports. Each stage is its own program (compiled apart)."""
+    from aibojax.match import physics as ph
+    from aibojax.sim import closed_loop as loop
+
+    def referee(m, p):
+        ref, ev = match.judge(m.ref, m.loop, p)
+        q, v = ph.apply_events(match.world.scene, m.loop.data.qpos, m.loop.data.qvel, ev)
+        return ref, loop.refresh_kinematics(match.world, m.loop.data.replace(qpos=q, qvel=v))
+
+    stages = {"tick": lambda m, p: match.tick(m.loop, m.ref, m.comm, p)[:2],
+              "motion_physics": lambda m, p: loop.advance(match.world, m.loop),
+              "referee": referee}
+    out = {}
+    for name, fn in stages.items():
+        compile_s, run_s, _ = compile_and_time(jax.vmap(fn), ms, params, repeats=2)
+        out[f"{name}_ms"] = 1e3 * run_s
+        out[f"{name}_compile_s"] = compile_s
+    return out
 
 
 def physics_main(args, cfg: MatchConfig) -> int:
@@ -140,8 +181,12 @@ def physics_main(args, cfg: MatchConfig) -> int:
     print_table(rows, ["batch", "compile_s", "run_s", "robot_frames_per_s",
                        "full_matches_per_min", "abstract_full_matches_per_min",
                        "abstract_over_physics"])
+    if args.profile and args.path == "mjx":
+        print("per-stage ms per camera frame of the whole batch (each stage alone):")
+        print_table(rows, ["batch", "tick_ms", "motion_physics_ms", "referee_ms",
+                           "tick_compile_s", "motion_physics_compile_s"])
     write_report(args.out, "match_physics", rows, path=args.path, per_side=args.per_side,
-                 frames_timed=frames,
+                 frames_timed=frames, physics=_physics_match(args.per_side, args.path).cfg.physics,
                  target=">= 10 full-physics two-half 4v4 matches per minute on one H100")
     return 0
 
@@ -170,6 +215,8 @@ def main(argv=None) -> int:
                     help="physics: C MuJoCo on CPU threads, or MJX (jitted; for GPUs)")
     ap.add_argument("--per-side", type=int, default=4, help="physics: robots a team (1-4)")
     ap.add_argument("--frames", type=int, default=None, help="physics: camera frames timed")
+    ap.add_argument("--profile", action="store_true",
+                    help="physics, mjx: also time each stage of a frame alone (compiles each)")
     ap.add_argument("overrides", nargs="*", help="key=value overrides, e.g. match.dt=0.05")
     args = ap.parse_args(argv)
     try:

@@ -5,7 +5,9 @@
     python eval/eval_strategies.py --engine physics --per-side 2 --half-seconds 5 ...
 
 ``--engine abstract`` (default) plays the abstract 2-D match; ``--engine physics``
-plays full-physics closed-loop matches (``aibojax.match.physics``, C MuJoCo on the CPU)
+plays full-physics closed-loop matches (``aibojax.match.physics``; ``--path mujoco``, C
+MuJoCo on CPU threads, the default on a CPU, or ``--path mjx``, one jitted program per
+batch of ``eval.batch_size`` matches, the default on a GPU)
 of ``--per-side`` robots a team and two halves of ``--half-seconds``, on the same
 schedule (``eval.strategies``, ``eval.matches_per_pairing``, ``eval.seed``) with the
 same statistics; it writes ``results.json``, ``results.md``, ``round_robin.png`` and
@@ -100,6 +102,9 @@ def _add_arguments(parser) -> None:
     parser.add_argument("--per-side", type=int, default=2, help="physics: robots a team (1-4)")
     parser.add_argument("--half-seconds", type=float, default=5.0,
                         help="physics: s per half")
+    parser.add_argument("--path", choices=physics_match.PATHS, default=None,
+                        help="physics: C MuJoCo on CPU threads, or MJX (one jitted program "
+                        "per batch; for GPUs). Default: mjx on a GPU, else mujoco")
 
 
 SPEC = JobSpec(name="strategies", description=__doc__, config=MatchJobConfig,
@@ -176,16 +181,19 @@ def run(cfg: MatchJobConfig, args) -> int:
 def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
     """The round robin in full physics (see the module docstring)."""
     ev = cfg.eval
+    path = args.path or ("mjx" if jax.default_backend() == "gpu" else "mujoco")
     match = physics_match.PhysicsMatch(physics_match.PhysicsMatchConfig(
-        per_side=args.per_side, half_seconds=args.half_seconds))
+        per_side=args.per_side, half_seconds=args.half_seconds,
+        physics=physics_match.PATH_SETTINGS[path]))
     sched = tournament.round_robin(ev.strategies, ev.matches_per_pairing, ev.seed)
     params = tournament.schedule_params(match, sched)
     print(f"{len(sched.pairing)} physics matches {args.per_side}v{args.per_side} of "
-          f"2 x {args.half_seconds} s ({jax.default_backend()}), batches of {ev.batch_size}")
+          f"2 x {args.half_seconds} s ({jax.default_backend()}, path {path}, "
+          f"{match.cfg.physics}), batches of {ev.batch_size}")
     t0 = time.perf_counter()
     books, rec = physics_match.play_batches(match, params, jax.random.key(ev.seed),
                                             ev.batch_size, progress,
-                                            replay_every=replay_file.REPLAY_EVERY)
+                                            replay_every=replay_file.REPLAY_EVERY, path=path)
     wall = time.perf_counter() - t0
     summary = tournament.summarize(sched, books)
     power = tournament.power_analysis(sched, books)
@@ -201,7 +209,8 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "backend": jax.default_backend(), "device": str(jax.devices()[0]),
         "wall_seconds": wall, "num_matches": int(len(sched.pairing)),
-        "per_side": args.per_side, "half_seconds": args.half_seconds,
+        "per_side": args.per_side, "half_seconds": args.half_seconds, "path": path,
+        "physics": match.cfg.physics,
         "config": config_to_dict(cfg), "summary": summary, "power": power,
         "totals": {"outs_per_match": float(np.mean(books.outs))},
         "replay": {"file": "replay.npz"},

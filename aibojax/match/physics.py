@@ -391,10 +391,29 @@ class PhysicsMatch:
 
     def play(self, key: jax.Array, params: MatchParams) -> RefState:
         """MJX path: a whole two-half match; the referee's final book."""
-        ms = self.init(key, params)
-        ms = jax.lax.fori_loop(0, 2 * self.cfg.half_frames,
-                               lambda _, s: self.step(s, params), ms)
-        return ms.ref
+        return self.run_batch(jax.tree.map(lambda x: x[None], self.init(key, params)),
+                              jax.tree.map(lambda x: x[None], params),
+                              2 * self.cfg.half_frames)[0].ref
+
+    def run_batch(self, ms: MatchState, params: MatchParams, frames: int, every: int = 0
+                  ) -> tuple[MatchState, dict | None]:
+        """MJX path: ``frames`` camera frames of W matches ``ms``, ``params`` (leading axis
+        W), the frame loop a ``lax.fori_loop`` (one copy of ``step`` in the program).
+        Returns (the final states, replay records of match 0 {field: (ceil(frames /
+        every), ...)} after frames every, 2 every, ... and the last, as ``run_mujoco``
+        records them, or None when ``every`` is 0). Jittable."""
+        step = jax.vmap(self.step)
+        if not every:
+            return jax.lax.fori_loop(0, frames, lambda _, s: step(s, params), ms), None
+
+        def chunk(ms, i):
+            # The last chunk may be shorter: a traced trip count keeps one copy of step.
+            ms = jax.lax.fori_loop(0, jnp.minimum(every, frames - i * every),
+                                   lambda _, s: step(s, params), ms)
+            first = jax.tree.map(lambda x: x[0], ms)
+            return ms, snapshot(self, first.loop, first.ref, first.comm)
+
+        return jax.lax.scan(chunk, ms, jnp.arange(-(-frames // every)))
 
 
 def snapshot(match: PhysicsMatch, state: loop.LoopState, ref: RefState,
@@ -437,8 +456,8 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
     ``params`` (leading axis W): the same frames as ``PhysicsMatch.step`` on MJX.
     Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv); plays
     ``frames`` camera frames (default both halves). Returns (the referee's books
-    RefState (W,) as NumPy, replay records {field: (W, T, ...)} every ``replay_every``
-    frames, or None when 0)."""
+    RefState (W,) as NumPy, replay records {field: (W, T, ...)} after frames
+    ``replay_every``, 2 ``replay_every``, ... and the last, or None when 0)."""
     init, init_rc, tick, judge_, apply, reset, snap, physics = _compiled(match)
     w = len(keys)
     scene = match.world.scene
@@ -468,7 +487,7 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
             phys = phys.copy()
             phys[:, 1:1 + nq], phys[:, 1 + nq:1 + nq + nv] = np.asarray(q), np.asarray(v)
             state = reset(state.replace(data=physics.kinematics(phys)), ev)
-        if replay_every and k % replay_every == 0:
+        if replay_every and ((k + 1) % replay_every == 0 or k + 1 == total):
             records.append(jax.tree.map(np.asarray, snap(state, ref, comm)))
     ref = jax.tree.map(np.asarray, ref)
     if not replay_every:
@@ -476,11 +495,33 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
     return ref, {f: np.stack([r[f] for r in records], axis=1) for f in records[0]}
 
 
+@functools.lru_cache(maxsize=4)
+def mjx_program(match: PhysicsMatch, every: int):
+    """Jitted ``(keys (W,), params (W,)) -> (RefState (W,), match 0's replay records or
+    None)``: whole two-half matches on the MJX path, one program for every batch."""
+    def play(keys, params):
+        ms = jax.vmap(match.init)(keys, params)
+        ms, rec = match.run_batch(ms, params, 2 * match.cfg.half_frames, every)
+        return ms.ref, rec
+
+    return jax.jit(play)
+
+
+PATHS = ("mujoco", "mjx")
+# The scene settings each path plays with: Newton for C MuJoCo (islands keep its
+# factorizations small), conjugate gradients for MJX (one dense system per world).
+PATH_SETTINGS = {"mujoco": "scene_fast", "mjx": "scene_cg"}
+
+
 def play_batches(match: PhysicsMatch, params: MatchParams, key: jax.Array, batch_size: int,
-                 progress: bool = True, replay_every: int = 0):
-    """Every match of ``params`` (leading axis M) through ``run_mujoco`` in batches of
-    ``batch_size`` (the last one padded, so one program serves all). Returns (RefState
-    with leading axis M as NumPy, the first batch's replay records or None)."""
+                 progress: bool = True, replay_every: int = 0, path: str = "mujoco"):
+    """Every match of ``params`` (leading axis M) in batches of ``batch_size`` (the last
+    one padded, so one program serves all) on ``path``: "mujoco" (``run_mujoco``) or
+    "mjx" (``mjx_program``). Match m plays with ``split(key, M)[m]`` whatever the batch.
+    Returns (RefState with leading axis M as NumPy, the first match's replay records
+    {field: (1, T, ...)} or None)."""
+    if path not in PATHS:
+        raise ValueError(f"path {path!r} unknown; use one of {PATHS}")
     m = jax.tree.leaves(params)[0].shape[0]
     keys = jax.random.split(key, m)
     books, first = [], None
@@ -488,8 +529,15 @@ def play_batches(match: PhysicsMatch, params: MatchParams, key: jax.Array, batch
                       disable=not progress):
         idx = np.minimum(np.arange(start, start + batch_size), m - 1)
         batch = jax.tree.map(lambda x, i=idx: jnp.asarray(x[i]), params)
-        ref, rec = run_mujoco(match, keys[idx], batch, progress=False,
-                              replay_every=replay_every if start == 0 else 0)
+        if path == "mujoco":
+            ref, rec = run_mujoco(match, keys[idx], batch, progress=False,
+                                  replay_every=replay_every if start == 0 else 0)
+            rec = None if rec is None else {k: v[:1] for k, v in rec.items()}
+        else:
+            # Every batch records its match 0 (one program); only the first one is kept.
+            ref, rec = jax.tree.map(np.asarray, mjx_program(match, replay_every)(
+                keys[idx], batch))
+            rec = None if rec is None else {k: v[None] for k, v in rec.items()}
         first = rec if start == 0 else first
         keep = slice(0, min(batch_size, m - start))
         books.append(jax.tree.map(lambda x, k=keep: x[k], ref))

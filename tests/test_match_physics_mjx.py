@@ -1,0 +1,61 @@
+"""The physics match on MJX (``PhysicsMatch.run_batch``: one jitted program, the frame
+loop a ``lax.fori_loop``) plays the same match as the C MuJoCo path (``run_mujoco``) for
+the same keys: referee's book, ball and robot poses over the first frames of a 1v1
+kick-off, within a tolerance (float32 MJX against float64 C MuJoCo, MJX's culled pair
+list and its one-island solver: contacts make the paths drift apart, see the test).
+
+Compiling both paths' robot tick and the MJX physics step takes minutes of CPU, so the
+test runs only with ``AIBOJAX_SLOW_TESTS=1``."""
+
+import os
+import time
+
+import jax
+import numpy as np
+import pytest
+
+from aibojax.match import physics as ph
+from aibojax.strategy import player as pl
+
+SLOW = pytest.mark.skipif(not os.environ.get("AIBOJAX_SLOW_TESTS"),
+                          reason="compiles for minutes; AIBOJAX_SLOW_TESTS=1 runs it")
+FRAMES = 12  # camera frames of 32 ms compared
+
+
+@pytest.fixture
+def compilation_cache():
+    """The persistent compilation cache of the slow tests (as ``tests/test_scaling.py``),
+    for this test only."""
+    before = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", os.path.join(
+        os.path.expanduser("~"), ".cache", "aibojax", "jax-tests"))
+    yield
+    jax.config.update("jax_compilation_cache_dir", before)
+
+
+@SLOW
+def test_mjx_path_plays_the_c_mujoco_match(compilation_cache):
+    match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=1, half_seconds=0.16,
+                                                  localization="oracle", physics="scene_cg"))
+    fuzzy = pl.named_strategy("fuzzy_tsd")
+    params = jax.tree.map(lambda x: x[None], match.params(fuzzy, fuzzy, seed=3))
+    keys = jax.random.split(jax.random.key(5), 1)
+    t0 = time.perf_counter()
+    run = jax.jit(lambda k, p: match.run_batch(jax.vmap(match.init)(k, p), p, FRAMES, 1))
+    ms, rec = run(keys, params)
+    ms, rec = jax.tree.map(np.asarray, (ms.ref, rec))
+    print(f"MJX: compile and run {time.perf_counter() - t0:.0f} s")
+    t0 = time.perf_counter()
+    ref, crec = ph.run_mujoco(match, keys, params, frames=FRAMES, replay_every=1,
+                              progress=False)
+    print(f"C MuJoCo: compile and run {time.perf_counter() - t0:.0f} s")
+    crec = {k: v[0] for k, v in crec.items()}
+    for k in ("pose", "ball", "command"):
+        print(k, np.abs(rec[k] - crec[k]).reshape(FRAMES, -1).max(axis=1).round(4).tolist())
+    for a, b in zip(jax.tree.leaves(ms), jax.tree.leaves(ref), strict=True):
+        np.testing.assert_array_equal(a[0], b[0])
+    # half time at frame 5 (0.16 s): both restart from the kick-off places
+    assert int(ref.half[0]) == 1
+    np.testing.assert_array_equal(rec["half"], crec["half"])
+    np.testing.assert_allclose(rec["pose"][..., :2], crec["pose"][..., :2], atol=0.01)
+    np.testing.assert_allclose(rec["ball"], crec["ball"], atol=0.005)
