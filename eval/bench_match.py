@@ -93,7 +93,7 @@ def bench_physics(args, batch: int, frames: int) -> dict:
     ``frames`` camera frames on ``args.path``."""
     from aibojax.match import physics as ph
 
-    match = _physics_match(args.per_side, args.path)
+    match = _physics_match(args.per_side, args.path, args.localization)
     one = match.params(named_strategy("fuzzy_tsd"), named_strategy("all_attack"))
     params = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch,) + x.shape), one)
     keys = jax.random.split(jax.random.key(0), batch)
@@ -132,10 +132,10 @@ def bench_physics(args, batch: int, frames: int) -> dict:
 
 
 @functools.lru_cache(maxsize=2)
-def _physics_match(per_side: int, path: str):
+def _physics_match(per_side: int, path: str, localization: str):
     from aibojax.match import physics as ph
 
-    return ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=per_side,
+    return ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=per_side, localization=localization,
                                                  physics=ph.PATH_SETTINGS[path]))
 
 
@@ -176,7 +176,8 @@ def physics_main(args, cfg: MatchConfig) -> int:
         row["abstract_over_physics"] = (abstract["full_matches_per_min"]
                                         / row["full_matches_per_min"])
         rows.append(row)
-    print(f"physics matches {args.per_side}v{args.per_side}, path {args.path}, backend "
+    print(f"physics matches {args.per_side}v{args.per_side}, path {args.path}, "
+          f"localization {args.localization}, backend "
           f"{jax.default_backend()}, device {jax.devices()[0]}, {frames} frames timed")
     print_table(rows, ["batch", "compile_s", "run_s", "robot_frames_per_s",
                        "full_matches_per_min", "abstract_full_matches_per_min",
@@ -186,7 +187,8 @@ def physics_main(args, cfg: MatchConfig) -> int:
         print_table(rows, ["batch", "tick_ms", "motion_physics_ms", "referee_ms",
                            "tick_compile_s", "motion_physics_compile_s"])
     write_report(args.out, "match_physics", rows, path=args.path, per_side=args.per_side,
-                 frames_timed=frames, physics=_physics_match(args.per_side, args.path).cfg.physics,
+                 frames_timed=frames, localization=args.localization,
+                 physics=_physics_match(args.per_side, args.path, args.localization).cfg.physics,
                  target=">= 10 full-physics two-half 4v4 matches per minute on one H100")
     return 0
 
@@ -215,6 +217,9 @@ def main(argv=None) -> int:
                     help="physics: C MuJoCo on CPU threads, or MJX (jitted; for GPUs)")
     ap.add_argument("--per-side", type=int, default=4, help="physics: robots a team (1-4)")
     ap.add_argument("--frames", type=int, default=None, help="physics: camera frames timed")
+    ap.add_argument("--localization", default="plpdl",
+                    help="physics: the robots' localizer (PhysicsMatchConfig.localization; "
+                    "oracle compiles far faster, for smoke tests)")
     ap.add_argument("--profile", action="store_true",
                     help="physics, mjx: also time each stage of a frame alone (compiles each)")
     ap.add_argument("overrides", nargs="*", help="key=value overrides, e.g. match.dt=0.05")
@@ -231,6 +236,12 @@ def main(argv=None) -> int:
     if args.frames is not None and args.frames < 1:
         ap.error(f"--frames {args.frames}: must be >= 1")
     if args.engine == "physics":
+        from aibojax.match.physics import PhysicsMatchConfig
+
+        try:
+            PhysicsMatchConfig(per_side=args.per_side, localization=args.localization)
+        except ConfigError as e:
+            ap.error(str(e))
         return physics_main(args, cfg)
     backend = jax.default_backend()
     gpu = backend == "gpu"

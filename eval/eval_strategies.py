@@ -105,6 +105,8 @@ def _add_arguments(parser) -> None:
     parser.add_argument("--path", choices=physics_match.PATHS, default=None,
                         help="physics: C MuJoCo on CPU threads, or MJX (one jitted program "
                         "per batch; for GPUs). Default: mjx on a GPU, else mujoco")
+    parser.add_argument("--localization", default="plpdl",
+                        help="physics: the robots' localizer (PhysicsMatchConfig.localization)")
 
 
 SPEC = JobSpec(name="strategies", description=__doc__, config=MatchJobConfig,
@@ -183,7 +185,7 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
     ev = cfg.eval
     path = args.path or ("mjx" if jax.default_backend() == "gpu" else "mujoco")
     match = physics_match.PhysicsMatch(physics_match.PhysicsMatchConfig(
-        per_side=args.per_side, half_seconds=args.half_seconds,
+        per_side=args.per_side, half_seconds=args.half_seconds, localization=args.localization,
         physics=physics_match.PATH_SETTINGS[path]))
     sched = tournament.round_robin(ev.strategies, ev.matches_per_pairing, ev.seed)
     params = tournament.schedule_params(match, sched)
@@ -210,7 +212,7 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
         "backend": jax.default_backend(), "device": str(jax.devices()[0]),
         "wall_seconds": wall, "num_matches": int(len(sched.pairing)),
         "per_side": args.per_side, "half_seconds": args.half_seconds, "path": path,
-        "physics": match.cfg.physics,
+        "physics": match.cfg.physics, "localization": args.localization,
         "config": config_to_dict(cfg), "summary": summary, "power": power,
         "totals": {"outs_per_match": float(np.mean(books.outs))},
         "replay": {"file": "replay.npz"},

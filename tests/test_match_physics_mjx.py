@@ -1,8 +1,11 @@
 """The physics match on MJX (``PhysicsMatch.run_batch``: one jitted program, the frame
 loop a ``lax.fori_loop``) plays the same match as the C MuJoCo path (``run_mujoco``) for
-the same keys: referee's book, ball and robot poses over the first frames of a 1v1
-kick-off, within a tolerance (float32 MJX against float64 C MuJoCo, MJX's culled pair
-list and its one-island solver: contacts make the paths drift apart, see the test).
+the same keys: the referee's book exactly, ball, robot poses and commands within a
+tolerance, over the first 12 frames (0.38 s) of a 1v1 match whose half time (at 0.16 s)
+puts everybody back at the kick-off places. Only a short stretch: the paths drift apart
+(float32 MJX against float64 C MuJoCo, MJX's culled pair list and one-island solver
+against C's islands, the solver's warm start), and once a drift flips a decision of the
+robots' tick (a ball seen or not) the matches go separate ways.
 
 Compiling both paths' robot tick and the MJX physics step takes minutes of CPU, so the
 test runs only with ``AIBOJAX_SLOW_TESTS=1``."""
@@ -26,11 +29,16 @@ FRAMES = 12  # camera frames of 32 ms compared
 def compilation_cache():
     """The persistent compilation cache of the slow tests (as ``tests/test_scaling.py``),
     for this test only."""
+    # JAX decides once per process whether it uses the cache: reset that decision.
+    from jax._src import compilation_cache as cc
+
     before = jax.config.jax_compilation_cache_dir
     jax.config.update("jax_compilation_cache_dir", os.path.join(
         os.path.expanduser("~"), ".cache", "aibojax", "jax-tests"))
+    cc.reset_cache()
     yield
     jax.config.update("jax_compilation_cache_dir", before)
+    cc.reset_cache()
 
 
 @SLOW
@@ -57,5 +65,10 @@ def test_mjx_path_plays_the_c_mujoco_match(compilation_cache):
     # half time at frame 5 (0.16 s): both restart from the kick-off places
     assert int(ref.half[0]) == 1
     np.testing.assert_array_equal(rec["half"], crec["half"])
+    # Measured (2026-12-16): poses within 1.6 mm and 6 mrad, the ball within 0.6 mm,
+    # commands within 0.004, growing over the frames.
     np.testing.assert_allclose(rec["pose"][..., :2], crec["pose"][..., :2], atol=0.01)
+    np.testing.assert_allclose(rec["pose"][..., 2], crec["pose"][..., 2], atol=0.03)
     np.testing.assert_allclose(rec["ball"], crec["ball"], atol=0.005)
+    np.testing.assert_allclose(rec["command"], crec["command"], atol=0.03)
+    np.testing.assert_array_equal(rec["role"], crec["role"])
