@@ -115,6 +115,7 @@ def bench_physics(args, batch: int, frames: int) -> dict:
         t0 = time.perf_counter()
         compiled = jax.jit(play).lower(keys, params, jnp.int32(0)).compile()
         row["compile_s"] = time.perf_counter() - t0
+        jax.block_until_ready(compiled(keys, params, jnp.int32(0)))  # first-call overheads
         for n in (0, frames):
             t0 = time.perf_counter()
             ms = jax.block_until_ready(compiled(keys, params, jnp.int32(n)))
@@ -186,7 +187,7 @@ def physics_main(args, cfg: MatchConfig) -> int:
         print("per-stage ms per camera frame of the whole batch (each stage alone):")
         print_table(rows, ["batch", "tick_ms", "motion_physics_ms", "referee_ms",
                            "tick_compile_s", "motion_physics_compile_s"])
-    write_report(args.out, "match_physics", rows, path=args.path, per_side=args.per_side,
+    write_report(args.out, "match_physics", rows, physics_path=args.path, per_side=args.per_side,
                  frames_timed=frames, localization=args.localization,
                  physics=_physics_match(args.per_side, args.path, args.localization).cfg.physics,
                  target=">= 10 full-physics two-half 4v4 matches per minute on one H100")

@@ -395,10 +395,11 @@ class PhysicsMatch:
                               jax.tree.map(lambda x: x[None], params),
                               2 * self.cfg.half_frames)[0].ref
 
-    def run_batch(self, ms: MatchState, params: MatchParams, frames: int, every: int = 0
+    def run_batch(self, ms: MatchState, params: MatchParams, frames, every: int = 0
                   ) -> tuple[MatchState, dict | None]:
         """MJX path: ``frames`` camera frames of W matches ``ms``, ``params`` (leading axis
-        W), the frame loop a ``lax.fori_loop`` (one copy of ``step`` in the program).
+        W), the frame loop a ``lax.fori_loop`` (one copy of ``step`` in the program;
+        without records ``frames`` may be traced, so one program serves any count).
         Returns (the final states, replay records of match 0 {field: (ceil(frames /
         every), ...)} after frames every, 2 every, ... and the last, as ``run_mujoco``
         records them, or None when ``every`` is 0). Jittable."""
