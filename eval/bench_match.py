@@ -4,6 +4,7 @@
                                [--ticks 12000] [key=value match-config overrides]
     python eval/bench_match.py --engine physics --out out/bench/match_physics.json
                                [--path mujoco|mjx] [--per-side 4] [--frames 8] [--sizes 1,2]
+                               [--localization plpdl] [--profile]
 
 ``--engine physics`` times full-physics closed-loop matches (``aibojax.match.physics``:
 every robot renders, sees, localizes, decides and walks) over ``--frames`` camera frames
@@ -11,9 +12,12 @@ of 32 ms and scales to a full match (2 x 600 s = 37,500 frames), with the abstra
 at the same batch sizes in the same run for the ratio. ``--path mujoco`` (default) is the
 C MuJoCo path (robots' ticks jitted, physics on CPU threads, scene settings
 ``scene_fast``); ``--path mjx`` is one jitted ``lax.fori_loop`` of the vmapped
-``PhysicsMatch.step`` (for GPUs, ``scene_cg``; its compile time is reported apart, and
-``--profile`` adds the time of each stage of a frame run alone). CPU defaults: 4v4,
-sizes 1,2, 8 frames; GPU: sizes 1,64,256,1024.
+``PhysicsMatch.step`` (for GPUs, ``scene_cg``; its compile time is reported apart; the
+program takes the frame count as an argument and is timed at 0 frames and at
+``--frames``, the difference being the frames' time; ``--profile`` adds the time of
+each stage of a frame run alone, each compiled apart). Every batch size is its own
+program (one compile each). CPU defaults: 4v4, sizes 1,2, 8 frames; GPU: sizes
+1,64,256,1024.
 
 Each batch is one jitted ``vmap`` of ``MatchSimulator.play`` (one ``lax.scan`` over the
 ticks), sharded over every device (``aibojax.distributed``). Compile time is measured
@@ -116,10 +120,11 @@ def bench_physics(args, batch: int, frames: int) -> dict:
         compiled = jax.jit(play).lower(keys, params, jnp.int32(0)).compile()
         row["compile_s"] = time.perf_counter() - t0
         jax.block_until_ready(compiled(keys, params, jnp.int32(0)))  # first-call overheads
-        for n in (0, frames):
-            t0 = time.perf_counter()
-            ms = jax.block_until_ready(compiled(keys, params, jnp.int32(n)))
-            row["kickoff_s" if n == 0 else "run_s"] = time.perf_counter() - t0
+        for name, n in (("kickoff_s", 0), ("run_s", frames)):
+            for _ in range(2):  # the better of two runs
+                t0 = time.perf_counter()
+                ms = jax.block_until_ready(compiled(keys, params, jnp.int32(n)))
+                row[name] = min(row.get(name, np.inf), time.perf_counter() - t0)
         row["run_s"] -= row["kickoff_s"]
         ref = ms.ref
         if args.profile:

@@ -24,8 +24,9 @@ Robots r0..r{n-1} of ``build_scene(2 * per_side)``: the first ``per_side`` are t
 (red), the rest team 1 (blue); robot k of a team is its player k (player 0 the goalie).
 
 Two paths, the same frames: ``run_mujoco`` (C MuJoCo on CPU threads, a host loop over
-frames, can record a replay) and ``PhysicsMatch.step`` (MJX, jittable and vmappable over
-matches, for accelerators).
+frames) and ``PhysicsMatch.run_batch`` (MJX: ``PhysicsMatch.step`` vmapped over matches
+in one jitted frame loop, for accelerators; ``mjx_program`` plays whole matches); both
+can record a replay, and ``play_batches`` runs a schedule of matches on either.
 """
 
 from __future__ import annotations
@@ -388,12 +389,6 @@ class PhysicsMatch:
         data = loop.refresh_kinematics(self.world, state.data.replace(qpos=qpos, qvel=qvel))
         state = self.reset_placed(state.replace(data=data), ev)
         return MatchState(loop=state, ref=ref, comm=comm)
-
-    def play(self, key: jax.Array, params: MatchParams) -> RefState:
-        """MJX path: a whole two-half match; the referee's final book."""
-        return self.run_batch(jax.tree.map(lambda x: x[None], self.init(key, params)),
-                              jax.tree.map(lambda x: x[None], params),
-                              2 * self.cfg.half_frames)[0].ref
 
     def run_batch(self, ms: MatchState, params: MatchParams, frames, every: int = 0
                   ) -> tuple[MatchState, dict | None]:
