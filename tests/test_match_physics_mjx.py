@@ -72,3 +72,8 @@ def test_mjx_path_plays_the_c_mujoco_match(compilation_cache):
     np.testing.assert_allclose(rec["ball"], crec["ball"], atol=0.005)
     np.testing.assert_allclose(rec["command"], crec["command"], atol=0.03)
     np.testing.assert_array_equal(rec["role"], crec["role"])
+
+
+def test_play_batches_names_an_unknown_path():
+    with pytest.raises(ValueError, match="path 'gpu' unknown"):
+        ph.play_batches(None, None, jax.random.key(0), 1, path="gpu")
