@@ -24,8 +24,9 @@ Robots r0..r{n-1} of ``build_scene(2 * per_side)``: the first ``per_side`` are t
 (red), the rest team 1 (blue); robot k of a team is its player k (player 0 the goalie).
 
 Two paths, the same frames: ``run_mujoco`` (C MuJoCo on CPU threads, a host loop over
-frames, can record a replay) and ``PhysicsMatch.step`` (MJX, jittable and vmappable over
-matches, for accelerators).
+frames) and ``PhysicsMatch.run_batch`` (MJX: ``PhysicsMatch.step`` vmapped over matches
+in one jitted frame loop, for accelerators; ``mjx_program`` plays whole matches); both
+can record a replay, and ``play_batches`` runs a schedule of matches on either.
 """
 
 from __future__ import annotations
@@ -38,7 +39,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import struct
-from mujoco import mjx
 from tqdm import tqdm
 
 from aibojax import field as fieldlib
@@ -52,7 +52,7 @@ from aibojax.match.config import CommConfig, probe_lead
 from aibojax.motion.controller import FALL_UP_Z, learned_controller
 from aibojax.robot import constants as C
 from aibojax.sim import closed_loop as loop
-from aibojax.sim.scene import build_scene
+from aibojax.sim.scene import SCENE_SETTINGS, build_scene
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
 from aibojax.types import GameInfo
@@ -68,7 +68,9 @@ class PhysicsMatchConfig:
     touch_radius: m, a robot whose torso centre is this close to the ball touches it
     (the team that touched last decides where an out ball goes). down_seconds: s a robot
     may stay fallen (its get-up skills take at most about 4 s) before the referee
-    removes it for removal_seconds."""
+    removes it for removal_seconds. physics: the scene's physics settings
+    (``aibojax.sim.scene.SCENE_SETTINGS``): "scene_fast" (Newton) for C MuJoCo on the CPU,
+    "scene_cg" (conjugate gradients, no nv x nv factorization) for MJX on accelerators."""
 
     per_side: int = field(default=2, metadata=in_range(1, 4))
     half_seconds: float = field(default=600.0, metadata=positive())
@@ -79,6 +81,7 @@ class PhysicsMatchConfig:
     touch_radius: float = field(default=0.25, metadata=positive())
     down_seconds: float = field(default=8.0, metadata=positive())
     removal_seconds: float = field(default=referee.REMOVAL_SECONDS, metadata=positive())
+    physics: str = field(default="scene_fast", metadata=one_of(*SCENE_SETTINGS))
 
     @property
     def num_robots(self) -> int:
@@ -257,7 +260,8 @@ class PhysicsMatch:
         agent = make_agent(player, load_default_tables(),
                            AgentConfig(localization=cfg.localization,
                                        localization_size=cfg.localization_size))
-        self.world = loop.LoopWorld.create(build_scene(cfg.num_robots), agent,
+        self.world = loop.LoopWorld.create(
+            build_scene(cfg.num_robots, SCENE_SETTINGS[cfg.physics]), agent,
                                            learned_controller())
         n, k = cfg.num_robots, cfg.per_side
         team = np.arange(n) // k
@@ -382,17 +386,30 @@ class PhysicsMatch:
         state = loop.advance(self.world, state)
         ref, ev = self.judge(ms.ref, state, params)
         qpos, qvel = apply_events(self.world.scene, state.data.qpos, state.data.qvel, ev)
-        data = state.data.replace(qpos=qpos, qvel=qvel)
-        data = mjx.forward(self.world.mjx_model, data)
+        data = loop.refresh_kinematics(self.world, state.data.replace(qpos=qpos, qvel=qvel))
         state = self.reset_placed(state.replace(data=data), ev)
         return MatchState(loop=state, ref=ref, comm=comm)
 
-    def play(self, key: jax.Array, params: MatchParams) -> RefState:
-        """MJX path: a whole two-half match; the referee's final book."""
-        ms = self.init(key, params)
-        ms = jax.lax.fori_loop(0, 2 * self.cfg.half_frames,
-                               lambda _, s: self.step(s, params), ms)
-        return ms.ref
+    def run_batch(self, ms: MatchState, params: MatchParams, frames, every: int = 0
+                  ) -> tuple[MatchState, dict | None]:
+        """MJX path: ``frames`` camera frames of W matches ``ms``, ``params`` (leading axis
+        W), the frame loop a ``lax.fori_loop`` (one copy of ``step`` in the program;
+        without records ``frames`` may be traced, so one program serves any count).
+        Returns (the final states, replay records of match 0 {field: (ceil(frames /
+        every), ...)} after frames every, 2 every, ... and the last, as ``run_mujoco``
+        records them, or None when ``every`` is 0). Jittable."""
+        step = jax.vmap(self.step)
+        if not every:
+            return jax.lax.fori_loop(0, frames, lambda _, s: step(s, params), ms), None
+
+        def chunk(ms, i):
+            # The last chunk may be shorter: a traced trip count keeps one copy of step.
+            ms = jax.lax.fori_loop(0, jnp.minimum(every, frames - i * every),
+                                   lambda _, s: step(s, params), ms)
+            first = jax.tree.map(lambda x: x[0], ms)
+            return ms, snapshot(self, first.loop, first.ref, first.comm)
+
+        return jax.lax.scan(chunk, ms, jnp.arange(-(-frames // every)))
 
 
 def snapshot(match: PhysicsMatch, state: loop.LoopState, ref: RefState,
@@ -435,8 +452,8 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
     ``params`` (leading axis W): the same frames as ``PhysicsMatch.step`` on MJX.
     Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv); plays
     ``frames`` camera frames (default both halves). Returns (the referee's books
-    RefState (W,) as NumPy, replay records {field: (W, T, ...)} every ``replay_every``
-    frames, or None when 0)."""
+    RefState (W,) as NumPy, replay records {field: (W, T, ...)} after frames
+    ``replay_every``, 2 ``replay_every``, ... and the last, or None when 0)."""
     init, init_rc, tick, judge_, apply, reset, snap, physics = _compiled(match)
     w = len(keys)
     scene = match.world.scene
@@ -466,7 +483,7 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
             phys = phys.copy()
             phys[:, 1:1 + nq], phys[:, 1 + nq:1 + nq + nv] = np.asarray(q), np.asarray(v)
             state = reset(state.replace(data=physics.kinematics(phys)), ev)
-        if replay_every and k % replay_every == 0:
+        if replay_every and ((k + 1) % replay_every == 0 or k + 1 == total):
             records.append(jax.tree.map(np.asarray, snap(state, ref, comm)))
     ref = jax.tree.map(np.asarray, ref)
     if not replay_every:
@@ -474,11 +491,33 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
     return ref, {f: np.stack([r[f] for r in records], axis=1) for f in records[0]}
 
 
+@functools.lru_cache(maxsize=4)
+def mjx_program(match: PhysicsMatch, every: int):
+    """Jitted ``(keys (W,), params (W,)) -> (RefState (W,), match 0's replay records or
+    None)``: whole two-half matches on the MJX path, one program for every batch."""
+    def play(keys, params):
+        ms = jax.vmap(match.init)(keys, params)
+        ms, rec = match.run_batch(ms, params, 2 * match.cfg.half_frames, every)
+        return ms.ref, rec
+
+    return jax.jit(play)
+
+
+PATHS = ("mujoco", "mjx")
+# The scene settings each path plays with: Newton for C MuJoCo (islands keep its
+# factorizations small), conjugate gradients for MJX (one dense system per world).
+PATH_SETTINGS = {"mujoco": "scene_fast", "mjx": "scene_cg"}
+
+
 def play_batches(match: PhysicsMatch, params: MatchParams, key: jax.Array, batch_size: int,
-                 progress: bool = True, replay_every: int = 0):
-    """Every match of ``params`` (leading axis M) through ``run_mujoco`` in batches of
-    ``batch_size`` (the last one padded, so one program serves all). Returns (RefState
-    with leading axis M as NumPy, the first batch's replay records or None)."""
+                 progress: bool = True, replay_every: int = 0, path: str = "mujoco"):
+    """Every match of ``params`` (leading axis M) in batches of ``batch_size`` (the last
+    one padded, so one program serves all) on ``path``: "mujoco" (``run_mujoco``) or
+    "mjx" (``mjx_program``). Match m plays with ``split(key, M)[m]`` whatever the batch.
+    Returns (RefState with leading axis M as NumPy, the first match's replay records
+    {field: (1, T, ...)} or None)."""
+    if path not in PATHS:
+        raise ValueError(f"path {path!r} unknown; use one of {PATHS}")
     m = jax.tree.leaves(params)[0].shape[0]
     keys = jax.random.split(key, m)
     books, first = [], None
@@ -486,8 +525,15 @@ def play_batches(match: PhysicsMatch, params: MatchParams, key: jax.Array, batch
                       disable=not progress):
         idx = np.minimum(np.arange(start, start + batch_size), m - 1)
         batch = jax.tree.map(lambda x, i=idx: jnp.asarray(x[i]), params)
-        ref, rec = run_mujoco(match, keys[idx], batch, progress=False,
-                              replay_every=replay_every if start == 0 else 0)
+        if path == "mujoco":
+            ref, rec = run_mujoco(match, keys[idx], batch, progress=False,
+                                  replay_every=replay_every if start == 0 else 0)
+            rec = None if rec is None else {k: v[:1] for k, v in rec.items()}
+        else:
+            # Every batch records its match 0 (one program); only the first one is kept.
+            ref, rec = jax.tree.map(np.asarray, mjx_program(match, replay_every)(
+                keys[idx], batch))
+            rec = None if rec is None else {k: v[None] for k, v in rec.items()}
         first = rec if start == 0 else first
         keep = slice(0, min(batch_size, m - start))
         books.append(jax.tree.map(lambda x, k=keep: x[k], ref))
