@@ -142,7 +142,8 @@ def probe_lead(comm: CommConfig) -> int:
 @checked
 class EvalConfig:
     strategies: tuple[str, ...] = ("fuzzy_tsd", "all_attack", "all_defence", "random")
-    matches_per_pairing: int = field(default=8, metadata=positive())
+    # Two at least: a pairing's spread of goal differences (the power analysis) needs two.
+    matches_per_pairing: int = field(default=8, metadata=in_range(2, 1_000_000))
     batch_size: int = field(default=64, metadata=positive())  # matches per jitted call
     heatmap_every: int = field(default=10, metadata=positive())  # ticks between samples
     replay_seconds: float = field(default=60.0, metadata=positive())
