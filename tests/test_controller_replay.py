@@ -126,7 +126,8 @@ def test_scenario_trace_plays_a_chosen_world(tmp_path):
                      ball=rng.normal(size=(w, t, 3)), lost=rng.random((w, t)) > 0.5,
                      sensing=rng.random((w, t)) > 0.5, ball_seen=rng.random((w, t)) > 0.5,
                      ball_visible=rng.random((w, t)), holding=np.zeros((w, t), bool),
-                     goal=goal, odometry=np.zeros((w, t, 3)),
+                     goal=goal, out=np.zeros((w, t), bool), kick=np.zeros((w, t), np.int32),
+                     ball_belief=np.zeros((w, t, 2)), odometry=np.zeros((w, t, 3)),
                      seen=jax.tree.map(lambda x: np.broadcast_to(np.asarray(x), (w, t) + x.shape),
                                        empty_percepts()))
     path = tmp_path / "striker_trace.npz"
@@ -185,3 +186,26 @@ def test_walk_episode_plays_the_walk_c_mujoco_walked(tmp_path):
     np.savez(tmp_path / "short.npz", **{**arrays, "pose": arrays["pose"][:, :2]})
     with pytest.raises(TableError, match="'pose'"):
         load_recording(tmp_path / "short.npz")
+
+
+def test_scenario_trace_versions(tmp_path):
+    """A schema-1 trace (no header: the recorded loop inputs in tests/data) loads with the
+    fields schema 2 added as None; a header of another version is refused, naming it."""
+    from pathlib import Path
+
+    from aibojax.sim import scenarios as sc
+
+    old = sc.load_trace(Path(__file__).parent / "data" / "loop_kidnap_plpdl.npz")
+    assert old.kick is None and old.out is None and old.ball_belief is None
+    assert old.pose.shape[-1] == 3 and old.odometry.shape == old.pose.shape
+    arrays = {k: v for k, v in np.load(Path(__file__).parent / "data" /
+                                       "loop_kidnap_plpdl.npz").items()}
+    header = {"format": sc.TRACE_FORMAT, "schema_version": 7}
+    np.savez(tmp_path / "v7.npz", **arrays,
+             header=np.frombuffer(json.dumps(header).encode(), np.uint8))
+    with pytest.raises(TableError, match="schema_version"):
+        sc.load_trace(tmp_path / "v7.npz")
+    del arrays[".pose"]
+    np.savez(tmp_path / "nopose.npz", **arrays)
+    with pytest.raises(TableError, match="'pose'"):
+        sc.load_trace(tmp_path / "nopose.npz")

@@ -25,10 +25,12 @@ Formats (each ``.npz``, read through NumPy without pickles):
   training as ``walk_episode.npz``: ``format`` = ``"aibojax.walk_episode"``,
   ``schema_version`` 1): one robot's torso pose and joint angles, 25 records a
   second; the walk world has no ball;
-- **scenario trace** (``aibojax.sim.scenarios.save_trace``, one robot per world,
+- **scenario trace** (``aibojax.sim.scenarios.save_trace``: ``format`` =
+  ``"aibojax.scenario_trace"``, ``schema_version`` 2; files of schema 1 have no
+  header and are read too; one robot per world,
   leading axes (W, T) or (T,), one record per 32 ms camera frame: true pose, own
-  estimate, ball, lost, sensing, ball seen, holding, goal). That writer puts no
-  header or version in the file; it is recognised by its ``.pose`` array. Append
+  estimate, ball, lost, sensing, ball seen, holding, goal). It is recognised by its
+  ``.pose`` array. Append
   ``#W`` to the path to play world W (default 0).
 
 A ``ReplayClock`` plays a recording: pause, play at a speed, step one record, seek.
@@ -37,16 +39,21 @@ A ``ReplayClock`` plays a recording: pause, play at a speed, step one record, se
 from __future__ import annotations
 
 import dataclasses
-import io
-import json
 import os
 
 import numpy as np
 
 from aibojax.field import DEFAULT_FIELD
-from aibojax.io.common import TableError, atomic_write_bytes, check_header
+from aibojax.io.common import (
+    TableError,
+    check_header,
+    pop_json_header,
+    read_npz,
+    write_npz_with_header,
+)
 from aibojax.learn import walk_outputs
 from aibojax.match import replay
+from aibojax.sim import scenarios
 from aibojax.strategy.tsd import ROLE_NAMES
 
 TEAM_NAMES = ("red", "blue")
@@ -151,10 +158,7 @@ def save_abstract_trace(path: str | os.PathLike, trace, period_s: float, teams,
     header = {"format": ABSTRACT_FORMAT, "schema_version": ABSTRACT_SCHEMA_VERSION,
               "num_robots": len(teams), "teams": teams, "period_s": period_s,
               "meta": meta or {}}
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
+    write_npz_with_header(path, arrays, header)
 
 
 def _check_abstract(arrays: dict, num_robots: int, path) -> None:
@@ -187,6 +191,9 @@ def _abstract(path, data: dict, header: dict) -> Recording:
 
 
 def _scenario(path, data: dict, world: int) -> Recording:
+    if "header" in data:  # schema 2 on (schema 1 files have none)
+        header = pop_json_header(data, path)
+        check_header(header, path, scenarios.TRACE_FORMAT, scenarios.TRACE_SCHEMA_VERSION)
     pose = data[".pose"]
     if pose.ndim == 2:  # one world: (T, 3)
         data = {k: v[None] for k, v in data.items()}
@@ -234,19 +241,10 @@ def load_recording(path) -> Recording:
     path, _, world = str(path).partition("#")
     if world and not world.isdigit():
         raise TableError(f"{path}: world '#{world}' must be a number")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (ValueError, OSError) as e:
-        raise TableError(f"{path}: not a recording .npz file: {e}") from None
+    data = read_npz(path)
     if ".pose" in data:
         return _scenario(path, data, int(world or 0))
-    if "header" not in data:
-        raise TableError(f"{path}: field 'header' is missing (and no scenario '.pose')")
-    try:
-        header = json.loads(data.pop("header").tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise TableError(f"{path}: field 'header' is not JSON: {e}") from None
+    header = pop_json_header(data, path)
     if header.get("format") == ABSTRACT_FORMAT:
         return _abstract(path, data, header)
     if header.get("format") == walk_outputs.EPISODE_FORMAT:

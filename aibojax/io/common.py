@@ -132,3 +132,37 @@ def check_header(doc: dict, path: Any, fmt: str, schema_version: int) -> None:
             f"{path}: field 'schema_version' is {doc.get('schema_version')!r}, "
             f"this loader reads {schema_version}"
         )
+
+
+def write_npz_with_header(path: str | os.PathLike, arrays: dict, header: dict) -> None:
+    """Write ``arrays`` {name: array} and ``header`` (a JSON-able dict, stored as the
+    UTF-8 bytes of the array ``header``) atomically to ``path`` as a compressed .npz."""
+    import numpy as np
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays,
+                        header=np.frombuffer(json.dumps(header).encode(), np.uint8))
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def read_npz(path: str | os.PathLike, what: str = "recording") -> dict:
+    """{name: array} of an .npz file, read without pickles; ``TableError`` naming the
+    file when it is not one (``what`` says what was expected)."""
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (ValueError, OSError) as e:
+        raise TableError(f"{path}: not a {what} .npz file: {e}") from None
+
+
+def pop_json_header(data: dict, path: Any) -> dict:
+    """Remove and decode the ``header`` array that ``write_npz_with_header`` stores;
+    ``TableError`` when it is missing or not JSON."""
+    if "header" not in data:
+        raise TableError(f"{path}: field 'header' is missing")
+    try:
+        return json.loads(data.pop("header").tobytes().decode())
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise TableError(f"{path}: field 'header' is not JSON: {e}") from None

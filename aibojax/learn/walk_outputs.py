@@ -12,8 +12,6 @@ world has no ball and no teammates.
 
 from __future__ import annotations
 
-import io
-import json
 import math
 import os
 import subprocess
@@ -23,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from aibojax.gl import OffscreenGLError, TorsoView
-from aibojax.io.common import atomic_write_bytes, atomic_write_figure, publish, temp_file_beside
+from aibojax.io.common import atomic_write_figure, publish, temp_file_beside, write_npz_with_header
 from aibojax.motion.walk import WalkCommand
 from aibojax.robot import constants as C
 
@@ -145,11 +143,9 @@ def write_episode(world, params: np.ndarray, theta: float, backward: bool, secon
     header = {"format": EPISODE_FORMAT, "schema_version": EPISODE_SCHEMA_VERSION,
               "theta": float(theta), "backward": bool(backward), "seconds": float(seconds),
               "hz": EPISODE_HZ, "joint_names": [model.joint(j).name for j in hinges]}
-    buf = io.BytesIO()
-    np.savez_compressed(buf, time=np.asarray(time, np.float64),
-                        pose=np.asarray(pose, np.float32), joints=np.asarray(joints, np.float32),
-                        header=np.frombuffer(json.dumps(header).encode(), np.uint8))
-    atomic_write_bytes(path, buf.getvalue())
+    write_npz_with_header(path, {"time": np.asarray(time, np.float64),
+                                 "pose": np.asarray(pose, np.float32),
+                                 "joints": np.asarray(joints, np.float32)}, header)
     return str(path)
 
 

@@ -11,12 +11,17 @@ names the one that is wrong.
 
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
-from aibojax.io.common import TableError, check_header, publish, temp_file_beside
+from aibojax.io.common import (
+    TableError,
+    check_header,
+    pop_json_header,
+    read_npz,
+    write_npz_with_header,
+)
 
 FORMAT = "aibojax.match_replay"
 SCHEMA_VERSION = 2  # 2: field "removed"
@@ -60,30 +65,14 @@ def save(path: str | os.PathLike, records: dict, teams, meta: dict | None = None
     }
     arrays = {k: np.asarray(records[k]) for k in FIELDS}
     _check(arrays, r, path)
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    tmp = temp_file_beside(path, ".npz")
-    try:
-        np.savez_compressed(tmp, **arrays)
-        publish(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    write_npz_with_header(path, arrays, header)
 
 
 def load(path: str | os.PathLike) -> tuple[dict, dict]:
     """(header, {field: array (T, ...)}) of a replay; ``TableError`` naming the field
     that is missing or of the wrong shape or dtype."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except (ValueError, OSError) as e:
-        raise TableError(f"{path}: not a replay .npz file: {e}") from None
-    if "header" not in data:
-        raise TableError(f"{path}: field 'header' is missing")
-    try:
-        header = json.loads(data.pop("header").tobytes().decode())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise TableError(f"{path}: field 'header' is not JSON: {e}") from None
+    data = read_npz(path, "replay")
+    header = pop_json_header(data, path)
     check_header(header, path, FORMAT, SCHEMA_VERSION)
     r = header.get("num_robots")
     if not isinstance(r, int) or not 2 <= r <= 8:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import io
 import math
 from dataclasses import field
 
@@ -35,7 +34,13 @@ from aibojax import field as fieldlib
 from aibojax.agent import AgentConfig, make_agent
 from aibojax.belief import model as wmlib
 from aibojax.config import ConfigError, checked, non_negative, one_of, positive
-from aibojax.io.common import atomic_write_bytes
+from aibojax.io.common import (
+    TableError,
+    check_header,
+    pop_json_header,
+    read_npz,
+    write_npz_with_header,
+)
 from aibojax.localization import LocalizationParams, make_localizer
 from aibojax.localization.observation import empty_percepts
 from aibojax.localization.scenario import FIVE_POINTS, recovery_steps, run_localizer
@@ -419,23 +424,43 @@ def run(cfg: ScenarioConfig, world: loop.LoopWorld | None = None,
     return distributed.batch_map(lambda b: run_world(world, cfg, *b), batch)
 
 
+TRACE_FORMAT = "aibojax.scenario_trace"
+TRACE_SCHEMA_VERSION = 2
+# Fields that schema 2 added; a schema-1 file (no header) loads with them None.
+SCHEMA_2_FIELDS = ("out", "kick", "ball_belief")
+
+
 def save_trace(path, trace: Trace) -> None:
-    """Write a trace (NumPy leaves) to a compressed ``.npz``, atomically."""
+    """Write a trace (NumPy leaves) to a compressed ``.npz``, atomically: one array per
+    leaf, named by its path (``.pose``, ``.seen.beacons``, ...), and a JSON ``header``
+    with ``format`` = ``TRACE_FORMAT`` and ``schema_version`` = ``TRACE_SCHEMA_VERSION``."""
     leaves, _ = jax.tree_util.tree_flatten_with_path(trace)
     arrays = {jax.tree_util.keystr(k): np.asarray(v) for k, v in leaves}
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    atomic_write_bytes(path, buf.getvalue())
+    write_npz_with_header(path, arrays, {"format": TRACE_FORMAT,
+                                         "schema_version": TRACE_SCHEMA_VERSION})
 
 
 def load_trace(path) -> Trace:
-    """A trace written by ``save_trace`` (NumPy leaves)."""
+    """A trace written by ``save_trace`` (NumPy leaves). Files of schema 1 (written before
+    the header, without ``SCHEMA_2_FIELDS``) load with those fields None. ``TableError``
+    names a missing field or a wrong header."""
+    data = read_npz(path, "scenario trace")
+    if "header" in data:
+        header = pop_json_header(data, path)
+        check_header(header, path, TRACE_FORMAT, TRACE_SCHEMA_VERSION)
+        absent = ()
+    else:
+        absent = SCHEMA_2_FIELDS
     names = [f.name for f in dataclasses.fields(Trace) if f.name != "seen"]
     template = Trace(**dict.fromkeys(names, 0), seen=empty_percepts())
     paths, treedef = jax.tree_util.tree_flatten_with_path(template)
-    with np.load(path) as data:
-        return jax.tree_util.tree_unflatten(
-            treedef, [data[jax.tree_util.keystr(k)] for k, _ in paths])
+    leaves = []
+    for k, _ in paths:
+        name = jax.tree_util.keystr(k)
+        if name not in data and name[1:] not in absent:
+            raise TableError(f"{path}: field {name[1:]!r} is missing from the scenario trace")
+        leaves.append(data.get(name))
+    return jax.tree_util.tree_unflatten(treedef, leaves)
 
 
 @functools.lru_cache(maxsize=8)
@@ -497,7 +522,6 @@ def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
     settled = err[:, min(int(2 / dt), t // 2):]
     visible = np.asarray(trace.ball_visible) > 0.5
     seen = np.asarray(trace.ball_seen)
-    kick = np.asarray(trace.kick)
     n = int(success.sum())
     return {
         "scenario": cfg.name, "localization": cfg.localization, "worlds": w,
@@ -512,6 +536,12 @@ def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
         "sensing_fraction": float(np.asarray(trace.sensing).mean()),
         "ball_recall": float(seen[visible].mean()) if visible.any() else None,
         "ball_visible_frames": int(visible.sum()),
-        "ball_out_frames": int(np.asarray(trace.out).sum()),
-        "kicks": int(np.sum((kick[:, 1:] >= 0) & (kick[:, :-1] < 0)) + np.sum(kick[:, 0] >= 0)),
+        # None for a schema-1 trace, which did not record them (``load_trace``).
+        "ball_out_frames": None if trace.out is None else int(np.asarray(trace.out).sum()),
+        "kicks": None if trace.kick is None else _kicks(np.asarray(trace.kick)),
     }
+
+
+def _kicks(kick: np.ndarray) -> int:
+    """Kicks started in (W, T) commanded kicks (``NO_KICK`` < 0 between them)."""
+    return int(np.sum((kick[:, 1:] >= 0) & (kick[:, :-1] < 0)) + np.sum(kick[:, 0] >= 0))
