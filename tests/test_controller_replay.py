@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from aibojax.controller.recording import ReplayClock, load_recording
-from aibojax.io.common import TableError
+from aibojax.io.common import TableError, read_npz, write_npz_with_header
 from aibojax.match import replay
 
 T, R = 30, 2
@@ -198,14 +198,13 @@ def test_scenario_trace_versions(tmp_path):
     old = sc.load_trace(Path(__file__).parent / "data" / "loop_kidnap_plpdl.npz")
     assert old.kick is None and old.out is None and old.ball_belief is None
     assert old.pose.shape[-1] == 3 and old.odometry.shape == old.pose.shape
-    arrays = {k: v for k, v in np.load(Path(__file__).parent / "data" /
-                                       "loop_kidnap_plpdl.npz").items()}
-    header = {"format": sc.TRACE_FORMAT, "schema_version": 7}
-    np.savez(tmp_path / "v7.npz", **arrays,
-             header=np.frombuffer(json.dumps(header).encode(), np.uint8))
+    arrays = read_npz(Path(__file__).parent / "data" / "loop_kidnap_plpdl.npz")
+    newer = tmp_path / "v7.npz"
+    write_npz_with_header(newer, arrays, {"format": sc.TRACE_FORMAT, "schema_version": 7})
     with pytest.raises(TableError, match="schema_version"):
-        sc.load_trace(tmp_path / "v7.npz")
-    del arrays[".pose"]
-    np.savez(tmp_path / "nopose.npz", **arrays)
+        sc.load_trace(newer)
+    no_pose = tmp_path / "nopose.npz"
+    write_npz_with_header(no_pose, {k: v for k, v in arrays.items() if k != ".pose"},
+                          {"format": sc.TRACE_FORMAT, "schema_version": sc.TRACE_SCHEMA_VERSION})
     with pytest.raises(TableError, match="'pose'"):
-        sc.load_trace(tmp_path / "nopose.npz")
+        sc.load_trace(no_pose)
