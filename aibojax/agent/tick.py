@@ -167,7 +167,7 @@ class Agent:
         wm = getattr(belief, "wm", belief)  # players may wrap the world model in their belief
         ball_known = wmlib.usable(wm)[wmlib.BALL]
         ball_near = ball_known & (jnp.linalg.norm(wm.rel[wmlib.BALL]) < cfg.track_ball_within)
-        command = _active_perception(command, lost & ~ball_known, (sensing | lost) & ~ball_near,
+        command = _active_perception(command, lost & ~ball_known, sensing & ~ball_near,
                                      game.time, cfg)
         # The head follows the ball unless it scans (for landmarks or for the ball).
         track = ball_known & ~command.looking

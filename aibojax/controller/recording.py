@@ -41,6 +41,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
+import jax
 import numpy as np
 
 from aibojax.field import DEFAULT_FIELD
@@ -190,33 +191,27 @@ def _abstract(path, data: dict, header: dict) -> Recording:
     return Recording(str(path), header, records)
 
 
-def _scenario(path, data: dict, world: int) -> Recording:
-    if "header" in data:  # schema 2 on (schema 1 files have none)
-        header = pop_json_header(data, path)
-        check_header(header, path, scenarios.TRACE_FORMAT, scenarios.TRACE_SCHEMA_VERSION)
-    pose = data[".pose"]
+def _scenario(path, world: int) -> Recording:
+    trace = scenarios.load_trace(path)  # checks the header and that no field is missing
+    pose = trace.pose
     if pose.ndim == 2:  # one world: (T, 3)
-        data = {k: v[None] for k, v in data.items()}
-        pose = data[".pose"]
+        trace = jax.tree.map(lambda v: v[None], trace)
+        pose = trace.pose
     if pose.ndim != 3 or pose.shape[-1] != 3:
-        raise TableError(f"{path}: field '.pose' has shape {pose.shape}, expected (W, T, 3)")
+        raise TableError(f"{path}: field 'pose' has shape {pose.shape}, expected (W, T, 3)")
     if not 0 <= world < len(pose):
         raise TableError(f"{path}: world {world} asked for, the trace has {len(pose)}")
-    for name in (".estimate", ".ball", ".lost", ".sensing", ".ball_seen", ".goal"):
-        if name not in data or data[name].shape[:2] != pose.shape[:2]:
-            raise TableError(f"{path}: field {name!r} is missing or has shape "
-                             f"{data[name].shape if name in data else None}, expected "
-                             f"{pose.shape[:2]} + ...")
-    d = {k: v[world] for k, v in data.items()}
-    t = len(d[".pose"])
-    goal = d[".goal"]
+    for name in ("estimate", "ball", "lost", "sensing", "ball_seen", "goal"):
+        if getattr(trace, name).shape[:2] != pose.shape[:2]:
+            raise TableError(f"{path}: field {name!r} has shape {getattr(trace, name).shape}, "
+                             f"expected {pose.shape[:2]} + ...")
+    d = jax.tree.map(lambda v: v[world], trace)
+    t = len(d.pose)
     records = {"time": np.arange(1, t + 1) * SCENARIO_FRAME_S,
-               "score": np.stack([np.cumsum(goal == 1), np.cumsum(goal == -1)], -1),
-               "pose": d[".pose"][:, None], "estimate": d[".estimate"][:, None],
-               "ball": d[".ball"], **{k: d[f".{k}"][:, None]
-                                      for k in ("lost", "sensing", "ball_seen")}}
-    header = {"format": "aibojax.scenario_trace", "num_robots": 1, "teams": [0],
-              "world": world}
+               "score": np.stack([np.cumsum(d.goal == 1), np.cumsum(d.goal == -1)], -1),
+               "pose": d.pose[:, None], "estimate": d.estimate[:, None], "ball": d.ball,
+               **{k: getattr(d, k)[:, None] for k in ("lost", "sensing", "ball_seen")}}
+    header = {"format": scenarios.TRACE_FORMAT, "num_robots": 1, "teams": [0], "world": world}
     return Recording(f"{path}#{world}", header, records)
 
 
@@ -243,7 +238,7 @@ def load_recording(path) -> Recording:
         raise TableError(f"{path}: world '#{world}' must be a number")
     data = read_npz(path)
     if ".pose" in data:
-        return _scenario(path, data, int(world or 0))
+        return _scenario(path, int(world or 0))
     header = pop_json_header(data, path)
     if header.get("format") == ABSTRACT_FORMAT:
         return _abstract(path, data, header)

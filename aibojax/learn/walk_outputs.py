@@ -133,19 +133,20 @@ def write_episode(world, params: np.ndarray, theta: float, backward: bool, secon
     hinges = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
     columns = model.jnt_qposadr[hinges]
     every = max(1, int(round(1.0 / (EPISODE_HZ * C.CONTROL_DT))))
-    time, pose, joints = [], [], []
+    time, qpos = [], []
     for i in frames:
         if (i + 1) % every == 0:
-            _, yaw, _, _ = torso_up_and_yaw(np.asarray(data.qpos[3:7]))
             time.append(data.time)
-            pose.append([data.qpos[0], data.qpos[1], float(yaw)])
-            joints.append(data.qpos[columns])
+            qpos.append(data.qpos.copy())
+    qpos = np.asarray(qpos)
+    _, yaw, _, _ = torso_up_and_yaw(qpos[:, 3:7].T)
+    pose = np.stack([qpos[:, 0], qpos[:, 1], np.asarray(yaw)], -1)
     header = {"format": EPISODE_FORMAT, "schema_version": EPISODE_SCHEMA_VERSION,
               "theta": float(theta), "backward": bool(backward), "seconds": float(seconds),
               "hz": EPISODE_HZ, "joint_names": [model.joint(j).name for j in hinges]}
     write_npz_with_header(path, {"time": np.asarray(time, np.float64),
-                                 "pose": np.asarray(pose, np.float32),
-                                 "joints": np.asarray(joints, np.float32)}, header)
+                                 "pose": pose.astype(np.float32),
+                                 "joints": qpos[:, columns].astype(np.float32)}, header)
     return str(path)
 
 
