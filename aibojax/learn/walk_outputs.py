@@ -35,7 +35,8 @@ EPISODE_HZ = 25  # records per second of a walk episode
 def learning_curve_figure(history: list[dict], cells):
     """Small multiples of score and speed against iteration: one row of two panels per
     walk type and direction of travel (forward, backward), one thin line per Theta
-    coloured round a colour wheel, and the mean over the row's Thetas in black.
+    coloured round a colour wheel, the mean over the row's Thetas in black, and each
+    turning cell as a grey dashed (in place) or dotted (while walking) line.
 
     ``history`` rows (as the training log writes them) carry ``iteration``, ``cell``
     (index into ``cells``), ``score`` and ``term_speed``. Returns the matplotlib Figure.
@@ -59,12 +60,16 @@ def learning_curve_figure(history: list[dict], cells):
                 rows = [r for r in history if r["cell"] == c]
                 its = np.array([r["iteration"] for r in rows])
                 values = np.array([r[key] for r in rows])
-                theta = float(cells.theta[c])
+                theta, turn = float(cells.theta[c]), float(cells.turn[c])
+                if turn:  # a turning cell: grey, dashed, and not in the mean over Theta
+                    ax.plot(its, values, lw=1.2, color="0.4", ls="--" if turn >= 1 else ":",
+                            label=f"turning, share {turn:.1f}")
+                    continue
                 ax.plot(its, values, lw=0.9, alpha=0.8,
                         color=wheel((theta + math.pi) / (2 * math.pi)),
                         label=f"\u0398 = {math.degrees(theta):+.0f}\u00b0")
                 curves.append(values)
-            if len(members) > 1 and len({len(v) for v in curves}) == 1:
+            if len(curves) > 1 and len({len(v) for v in curves}) == 1:
                 ax.plot(its, np.mean(curves, axis=0), color="k", lw=2.0,
                         label="mean over \u0398")
             ax.grid(alpha=0.3)
