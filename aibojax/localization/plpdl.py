@@ -164,12 +164,20 @@ def motion_update(state: PLPDLState, odometry: jax.Array, key: jax.Array,
     dy = s * odo[0] + c * odo[1]
     s_xy = jnp.hypot(sig[0], jnp.hypot(odo[0], odo[1]) * jnp.minimum(spread[2], 1.0))
 
-    def move(d, delta, sd):
-        return pwl.convolve(d, delta, SQRT6 * sd, cfg.prune_area)
+    def moved(d, delta, sd):
+        return pwl.convolution_candidates(d, delta, SQRT6 * sd)
 
-    xy = jax.vmap(move, in_axes=(0, 0, None))(_pair(state.x, state.y), jnp.stack([dx, dy]), s_xy)
+    xy = jax.vmap(moved, in_axes=(0, 0, None))(_pair(state.x, state.y), jnp.stack([dx, dy]), s_xy)
+    return _simplified(state, xy, moved(state.theta, odo[2], sig[2]), cfg)
+
+
+def _simplified(state: PLPDLState, xy: pwl.Candidates, theta: pwl.Candidates,
+                cfg: PLPDLConfig) -> PLPDLState:
+    """The state with the densities from candidates of x and y (stacked, (2, K)) and of
+    theta: pruned as one batch, so the chain of pruning steps runs once per update."""
+    xy, theta = pwl.simplify([xy, theta], cfg.capacity, cfg.prune_area)
     x, y = _unpair(xy)
-    return state.replace(x=x, y=y, theta=move(state.theta, odo[2], sig[2]))
+    return state.replace(x=x, y=y, theta=theta)
 
 
 def _agreement(d: PWL, v: jax.Array, floor: jax.Array) -> jax.Array:
@@ -190,14 +198,15 @@ def mirror_pose(pose: jax.Array) -> jax.Array:
     return jnp.stack([-pose[..., 0], -pose[..., 1], wrap_angle(pose[..., 2] + jnp.pi)], -1)
 
 
-def _mix_in(d: PWL, centers, sigmas, weights, belief, replace, cfg: PLPDLConfig) -> PWL:
-    """d mixed with the density of the top-K weighted triangles: with share 1 where
-    ``replace``, else belief p times the largest weight (at most 1). The sensor density
-    is normalized, so without that factor values that all disagree with the belief
-    (weights near FLOOR**3, e.g. a false corner) would move it as much as good ones."""
+def _mix_in(d: PWL, centers, sigmas, weights, belief, replace) -> pwl.Candidates:
+    """Candidates of d mixed with the density of the top-K weighted triangles: with
+    share 1 where ``replace``, else belief p times the largest weight (at most 1). The
+    sensor density is normalized, so without that factor values that all disagree with
+    the belief (weights near FLOOR**3, e.g. a false corner) would move it as much as
+    good ones."""
     w, i = jax.lax.top_k(weights, TOP_K)
     share = jnp.where(replace, 1.0, belief * jnp.minimum(w[0], 1.0))
-    return pwl.mix_triangles(d, centers[i], SQRT6 * sigmas[i], w, share, cfg.prune_area)
+    return pwl.triangle_mixture_candidates(d, centers[i], SQRT6 * sigmas[i], w, share)
 
 
 def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldFeatures,
@@ -306,13 +315,13 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
         return jnp.concatenate([jnp.where(kidnapped, hyp.weight, w[:n]), w[n:] * keep])
 
     def mix(d, c, sg, w):
-        return _mix_in(d, c, sg, w, belief, reset | kidnapped, cfg)
+        return _mix_in(d, c, sg, w, belief, reset | kidnapped)
 
-    x, y = _unpair(jax.vmap(mix)(
+    xy = jax.vmap(mix)(
         _pair(state.x, state.y), jnp.stack([xs[0], ys[0]]), jnp.stack([xs[1], ys[1]]),
-        jnp.stack([weights(xs[2]), weights(ys[2])])))
-    theta = mix(state.theta, ts[0], ts[1], weights(ts[2]))
-    new = state.replace(x=x, y=y, theta=theta, mismatch=jnp.where(kidnapped, 0.0, mismatch))
+        jnp.stack([weights(xs[2]), weights(ys[2])]))
+    new = _simplified(state, xy, mix(state.theta, ts[0], ts[1], weights(ts[2])), cfg)
+    new = new.replace(mismatch=jnp.where(kidnapped, 0.0, mismatch))
     new = new.replace(request_sensing=_too_spread(new))
     # nothing seen: the state stays exactly as it was (not merely the same functions)
     return jax.tree.map(lambda a, b: jnp.where(seen > 0, a, b), new, state)

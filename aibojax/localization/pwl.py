@@ -20,6 +20,8 @@ robot waiting for the slowest one.
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 from flax import struct
@@ -55,18 +57,6 @@ def wrap_angle(a: jax.Array) -> jax.Array:
 
 def _segments(d: PWL):
     return d.xs[:-1], d.xs[1:], d.ys[:-1], d.ys[1:]
-
-
-def _pad_from_mask(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int):
-    """Compact the kept points (sorted by x) to the front of ``capacity`` slots and pad
-    with the last kept one. Returns (xs, ys, count); at most ``capacity`` are kept."""
-    slot = jnp.where(keep, jnp.cumsum(keep) - 1, capacity)
-    count = jnp.minimum(jnp.sum(keep), capacity).astype(jnp.int32)
-    out_x = jnp.zeros(capacity, xs.dtype).at[slot].set(xs, mode="drop")
-    out_y = jnp.zeros(capacity, ys.dtype).at[slot].set(ys, mode="drop")
-    fill = jnp.arange(capacity) >= count
-    return (jnp.where(fill, out_x[count - 1], out_x), jnp.where(fill, out_y[count - 1], out_y),
-            count)
 
 
 def from_points(xs, ys, capacity: int, circular: bool = False) -> PWL:
@@ -214,7 +204,87 @@ def main_cluster(d: PWL, frac: float = 0.1):
 
 THRESHOLD_ROUNDS = 4  # rounds of removal below the area threshold
 CAP_ROUNDS = 3  # rounds of removal of the smallest areas while over capacity
-BISECTION_STEPS = 12  # halvings of the log-area interval that find the cap's cut
+CUT_STEPS = 3  # steps of the search for the cap's cut; CUT_WAYS**CUT_STEPS levels
+CUT_WAYS = 16
+
+
+def _cap_cut(la: jax.Array, capacity: int) -> jax.Array:
+    """About the log area at or below which interior points must go for at most
+    ``capacity`` points to remain (-inf if none must), the two end points staying.
+
+    A search over the range of the finite log areas, each step counting the areas
+    below ``CUT_WAYS`` levels at once: a few fused counts, where an exact rank needs a
+    sort (slow on CPU) and a bisection a dependent step per halving. A cap needs no
+    exact rank: the cut is within 1/4096 of the range above the exact one.
+    """
+    finite = jnp.isfinite(la)
+    n_out = jnp.sum(finite) - (capacity - 2)
+    lo = jnp.min(jnp.where(finite, la, jnp.inf)) - 1e-3
+    hi = jnp.max(jnp.where(finite, la, -jnp.inf)) + 1e-3
+    levels = jnp.arange(1, CUT_WAYS + 1, dtype=la.dtype) / CUT_WAYS
+    for _ in range(CUT_STEPS):
+        step = hi - lo
+        below = (la[:, None] <= lo + step * levels) & finite[:, None]
+        j = jnp.sum(jnp.sum(below, axis=0) < n_out)  # levels with too few below
+        lo, hi = lo + step * j / CUT_WAYS, lo + step * (j + 1) / CUT_WAYS
+    return jnp.where(n_out > 0, hi, -jnp.inf)
+
+
+def _compact(xs: jax.Array, ys: jax.Array, mask: jax.Array, capacity: int):
+    """The points where ``mask`` (sorted by x) moved to the front of ``capacity`` slots and
+    padded with the last of them; at most ``capacity`` are kept. Returns (xs, ys, count).
+    The kept indices come from one ``top_k`` and a gather (no scatter)."""
+    k = xs.shape[0]
+    idx = jnp.arange(k)
+    order = jnp.where(mask, -idx, -k - idx).astype(jnp.float32)  # kept first, in order
+    src = jax.lax.top_k(order, min(capacity, k))[1]
+    src = jnp.concatenate([src, jnp.full(max(capacity - k, 0), src[-1], src.dtype)])
+    count = jnp.minimum(jnp.sum(mask), capacity).astype(jnp.int32)
+    src = jnp.where(jnp.arange(capacity) < count, src, src[count - 1])
+    return xs[src], ys[src], count
+
+
+def _prune_front(xs: jax.Array, ys: jax.Array, count: jax.Array, capacity: int,
+                 threshold: float) -> PWL:
+    """``prune`` of the first ``count`` points (sorted by x; the rest unused, any x).
+
+    Each kept point links to its kept neighbours; a round drops points no two of which
+    are neighbours, so a link to a dropped point moves on one step (a gather), where a
+    search over the mask would be a scan per round.
+    """
+    k = xs.shape[0]
+    idx = jnp.arange(k)
+    final = count - 1
+    mask = idx < count
+    prev = jnp.maximum(idx - 1, 0)  # the end points link to themselves
+    nxt = jnp.minimum(idx + 1, final)
+
+    def areas(mask, prev, nxt):
+        """Log triangle area of each kept interior point (inf elsewhere), and whether
+        it is a local minimum of (area, index) among the kept points."""
+        a = 0.5 * jnp.abs((xs - xs[prev]) * (ys[nxt] - ys[prev])
+                          - (xs[nxt] - xs[prev]) * (ys - ys[prev]))
+        interior = mask & (idx > 0) & (idx < final)
+        la = jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf)
+        below_prev = (la < la[prev]) | ((la == la[prev]) & (idx < prev)) | (prev == idx)
+        below_next = (la < la[nxt]) | ((la == la[nxt]) & (idx < nxt)) | (nxt == idx)
+        return la, below_prev & below_next & jnp.isfinite(la)
+
+    # a threshold <= 0 removes nothing below it (log 0 = -inf)
+    log_threshold = jnp.where(threshold > 0, jnp.log(jnp.maximum(threshold, 1e-30)), -jnp.inf)
+    for i in range(THRESHOLD_ROUNDS + CAP_ROUNDS + 1):
+        la, minimum = areas(mask, prev, nxt)
+        if i < THRESHOLD_ROUNDS:
+            drop = minimum & (la < log_threshold)
+        elif i < THRESHOLD_ROUNDS + CAP_ROUNDS:
+            drop = minimum & ((la < log_threshold) | (la <= _cap_cut(la, capacity)))
+        else:  # the last round enforces the cap alone, on every point at or below the cut
+            drop = jnp.isfinite(la) & (la <= _cap_cut(la, capacity))
+        mask = mask & ~drop
+        prev = jnp.where(drop[prev], prev[prev], prev)
+        nxt = jnp.where(drop[nxt], nxt[nxt], nxt)
+    px, py, n = _compact(xs, ys, mask, capacity)
+    return normalize(PWL(px, py, n, circular=False))
 
 
 def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
@@ -234,62 +304,59 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
     Returns a normalized PWL of the given capacity.
     """
     k = xs.shape[0]
-    idx = jnp.arange(k)
-    first = jnp.min(jnp.where(keep, idx, k))
-    final = jnp.max(jnp.where(keep, idx, -1))
-
-    def areas(mask):
-        """Log triangle area of each kept interior point (inf elsewhere), and whether
-        it is a local minimum of (area, index) among the kept points."""
-        prev = jax.lax.cummax(jnp.where(mask, idx, -1))
-        prev = jnp.concatenate([jnp.array([-1]), prev[:-1]])
-        nxt = jax.lax.cummin(jnp.where(mask, idx, k), reverse=True)
-        nxt = jnp.concatenate([nxt[1:], jnp.array([k])])
-        pi, ni = jnp.clip(prev, 0, k - 1), jnp.clip(nxt, 0, k - 1)
-        a = 0.5 * jnp.abs((xs - xs[pi]) * (ys[ni] - ys[pi]) - (xs[ni] - xs[pi]) * (ys - ys[pi]))
-        interior = mask & (idx != first) & (idx != final)
-        la = jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf)
-        below_prev = (la < la[pi]) | ((la == la[pi]) & (idx < pi)) | (pi == idx)
-        below_next = (la < la[ni]) | ((la == la[ni]) & (idx < ni)) | (ni == idx)
-        return la, below_prev & below_next & jnp.isfinite(la)
-
-    def excess_cut(la, count):
-        """About the (count - capacity)-th smallest log area (-inf if none must go), by
-        bisection: sorting is slow on CPU, and a cap needs no exact rank."""
-        n_out = count - capacity
-        finite = jnp.isfinite(la)
-        lo = jnp.min(jnp.where(finite, la, jnp.inf)) - 1e-3
-        hi = jnp.max(jnp.where(finite, la, -jnp.inf)) + 1e-3
-        for _ in range(BISECTION_STEPS):
-            mid = (lo + hi) / 2
-            enough = jnp.sum(finite & (la <= mid)) >= n_out
-            lo, hi = jnp.where(enough, lo, mid), jnp.where(enough, mid, hi)
-        return jnp.where(n_out > 0, hi, -jnp.inf)
-
-    # a threshold <= 0 removes nothing below it (log 0 = -inf)
-    log_threshold = jnp.where(threshold > 0, jnp.log(jnp.maximum(threshold, 1e-30)), -jnp.inf)
-    mask = keep
-    for _ in range(THRESHOLD_ROUNDS):
-        la, minimum = areas(mask)
-        mask = mask & ~(minimum & (la < log_threshold))
-    for i in range(CAP_ROUNDS + 1):
-        la, minimum = areas(mask)
-        cut = excess_cut(la, jnp.sum(mask))
-        if i < CAP_ROUNDS:
-            drop = minimum & ((la < log_threshold) | (la <= cut))
-        else:  # the last round enforces the cap alone, on every point at or below the cut
-            drop = jnp.isfinite(la) & (la <= cut)
-        mask = mask & ~drop
-    px, py, count = _pad_from_mask(xs, ys, mask, capacity)
-    return normalize(PWL(px, py, count, circular))
+    xs, ys, count = _compact(xs, ys, keep, k)
+    return _prune_front(xs, ys, count, capacity, threshold).replace(circular=circular)
 
 
-def _sorted_candidates(t: jax.Array, keep: jax.Array):
-    """Candidate points t (K,) sorted, the unusable ones (keep False) last and equal to
-    the largest usable one. Returns (t, keep)."""
-    t = jnp.sort(jnp.where(keep, t, jnp.inf))
-    keep = jnp.isfinite(t)
-    return jnp.minimum(t, jnp.max(jnp.where(keep, t, -jnp.inf))), keep
+@struct.dataclass
+class Candidates:
+    """Candidate break points of a density before pruning, in any order.
+
+    t: (K,) positions (radians in [-pi, pi] if circular); values: (K,) the density at
+    t; keep: (K,) bool, the usable ones. ``simplify`` sorts and prunes them.
+    """
+
+    t: jax.Array
+    values: jax.Array
+    keep: jax.Array
+    circular: bool = struct.field(pytree_node=False, default=False)
+
+
+def _sort_and_prune(c: Candidates, capacity: int, threshold: float) -> PWL:
+    # unusable points sort last, at +inf, past the count: pruning never reads them
+    t, values = jax.lax.sort((jnp.where(c.keep, c.t, jnp.inf), c.values), num_keys=1)
+    count = jnp.sum(c.keep).astype(jnp.int32)
+    return _prune_front(t, values, count, capacity, threshold).replace(circular=c.circular)
+
+
+def simplify(candidates, capacity: int, threshold: float = 1e-5) -> list[PWL]:
+    """Densities of ``capacity`` points from candidate sets (a sequence of
+    ``Candidates``, each of shape (..., K_i)), sorted and pruned as one batch.
+
+    Sorting and pruning are a chain of small dependent steps; stacking every set (x, y
+    and the heading) into one batch runs the chain once, not once per set. Returns a
+    list of normalized PWLs with the leading shapes of the candidates.
+    """
+    k = max(c.t.shape[-1] for c in candidates)
+
+    def flat(a, fill):
+        a = a.reshape(-1, a.shape[-1])
+        return jnp.pad(a, ((0, 0), (0, k - a.shape[-1])), constant_values=fill)
+
+    t = jnp.concatenate([flat(c.t, 0.0) for c in candidates])
+    values = jnp.concatenate([flat(c.values, 0.0) for c in candidates])
+    keep = jnp.concatenate([flat(c.keep, False) for c in candidates])
+    out = jax.vmap(lambda *a: _sort_and_prune(Candidates(*a), capacity, threshold))(
+        t, values, keep)
+    densities, start = [], 0
+    for c in candidates:
+        shape = c.t.shape[:-1]
+        n = math.prod(shape)
+        part = jax.tree.map(lambda a, s=start, n=n, shape=shape: a[s:s + n].reshape(
+            *shape, *a.shape[1:]), out)
+        densities.append(part.replace(circular=c.circular))
+        start += n
+    return densities
 
 
 def _valid(d: PWL) -> jax.Array:
@@ -305,10 +372,10 @@ def mixture(f: PWL, g: PWL, p: jax.Array, threshold: float = 1e-5) -> PWL:
     if f.circular != g.circular:
         raise ValueError("mixture: both densities must be circular or both linear")
     p = jnp.clip(p, 0.0, 1.0)
-    xs, keep = _sorted_candidates(jnp.concatenate([f.xs, g.xs]),
-                                  jnp.concatenate([_valid(f), _valid(g)]))
+    xs = jnp.concatenate([f.xs, g.xs])
     ys = (1 - p) * evaluate(f, xs) + p * evaluate(g, xs)
-    return prune(xs, ys, keep, f.capacity, threshold, f.circular)
+    keep = jnp.concatenate([_valid(f), _valid(g)])
+    return simplify([Candidates(xs, ys, keep, f.circular)], f.capacity, threshold)[0]
 
 
 def _triangles(centers, halfwidths, circular: bool):
@@ -333,6 +400,23 @@ def _triangle_points(c, h, circular: bool):
     return t
 
 
+def triangle_mixture_candidates(f: PWL, centers: jax.Array, halfwidths: jax.Array,
+                                weights: jax.Array, p: jax.Array) -> Candidates:
+    """Candidates of (1 - p) f + p s, s the weighted mixture of K unit-mass triangles
+    (the sensor density of the report's equation 5-6): exact at the union of break
+    points. See ``mix_triangles``."""
+    c, h = _triangles(centers, halfwidths, f.circular)
+    w = jnp.maximum(weights, 0.0)
+    total = jnp.sum(w)
+    p = jnp.where(total > 0, jnp.clip(p, 0.0, 1.0), 0.0)
+    tri = _triangle_points(c, h, f.circular)
+    t = jnp.concatenate([f.xs, tri])
+    values = ((1 - p) * evaluate(f, t)
+              + p * _triangle_sum(t, c, h, w / jnp.maximum(total, 1e-30), f.circular))
+    keep = jnp.concatenate([_valid(f), jnp.ones(tri.shape, bool)])
+    return Candidates(t, values, keep, f.circular)
+
+
 def mix_triangles(f: PWL, centers: jax.Array, halfwidths: jax.Array, weights: jax.Array,
                   p: jax.Array, threshold: float = 1e-5) -> PWL:
     """(1 - p) f + p s, s the weighted mixture of K unit-mass triangles (the sensor
@@ -342,16 +426,8 @@ def mix_triangles(f: PWL, centers: jax.Array, halfwidths: jax.Array, weights: ja
     density is built and mixed in one pass, so its break points are never pruned twice.
     Without positive weight, f comes back (pruned). ``p`` is clipped to [0, 1].
     """
-    c, h = _triangles(centers, halfwidths, f.circular)
-    w = jnp.maximum(weights, 0.0)
-    total = jnp.sum(w)
-    p = jnp.where(total > 0, jnp.clip(p, 0.0, 1.0), 0.0)
-    tri = _triangle_points(c, h, f.circular)
-    xs, keep = _sorted_candidates(jnp.concatenate([f.xs, tri]),
-                                  jnp.concatenate([_valid(f), jnp.ones(tri.shape, bool)]))
-    s = _triangle_sum(xs, c, h, w / jnp.maximum(total, 1e-30), f.circular)
-    return prune(xs, (1 - p) * evaluate(f, xs) + p * s, keep, f.capacity, threshold,
-                 f.circular)
+    cand = triangle_mixture_candidates(f, centers, halfwidths, weights, p)
+    return simplify([cand], f.capacity, threshold)[0]
 
 
 def sum_of_triangles(centers: jax.Array, halfwidths: jax.Array, weights: jax.Array,
@@ -363,9 +439,10 @@ def sum_of_triangles(centers: jax.Array, halfwidths: jax.Array, weights: jax.Arr
     is zero the result is flat (see ``normalize``).
     """
     c, h = _triangles(centers, halfwidths, circular)
-    t = jnp.sort(_triangle_points(c, h, circular))
-    vals = _triangle_sum(t, c, h, weights, circular)
-    return prune(t, vals, jnp.ones(t.shape, bool), capacity, threshold, circular)
+    t = _triangle_points(c, h, circular)
+    cand = Candidates(t, _triangle_sum(t, c, h, weights, circular), jnp.ones(t.shape, bool),
+                      circular)
+    return simplify([cand], capacity, threshold)[0]
 
 
 # Convolution with a triangle. A PWL f that vanishes at its ends (or wraps) is
@@ -407,6 +484,23 @@ def _convolution_halfwidth(f: PWL, halfwidth):
     return jnp.clip(halfwidth, 1e-6, PI * 0.99 if f.circular else jnp.inf)
 
 
+def convolution_candidates(f: PWL, center: jax.Array, halfwidth: jax.Array) -> Candidates:
+    """Candidates of the density of X + D, X ~ f, D ~ the unit triangle (center,
+    halfwidth): the exact convolution at every kink shifted by ``center +
+    CONVOLUTION_OFFSETS * halfwidth``. See ``convolve``."""
+    h = _convolution_halfwidth(f, halfwidth)
+    offsets = jnp.asarray(CONVOLUTION_OFFSETS, f.xs.dtype)
+    t = (f.xs[:, None] + center + h * offsets).reshape(-1)
+    keep = jnp.repeat(_valid(f), offsets.shape[0])
+    if f.circular:
+        t = jnp.concatenate([wrap_angle(t), jnp.array([-PI, PI])])
+        keep = jnp.concatenate([keep, jnp.ones(2, bool)])
+    values = _convolved(f, _kinks(f), center, h, t)
+    if not f.circular:
+        values = jnp.maximum(values, 0.0)  # rounding below zero far out in the tails
+    return Candidates(t, values, keep, f.circular)
+
+
 def convolve(f: PWL, center: jax.Array, halfwidth: jax.Array, threshold: float = 1e-5) -> PWL:
     """Density of X + D for X ~ f and D ~ the unit triangle (center, halfwidth), the
     movement update of report section 5.3.
@@ -418,18 +512,7 @@ def convolve(f: PWL, center: jax.Array, halfwidth: jax.Array, threshold: float =
     ``convolution_error``. The supports agree: the extreme candidates carry zero and
     pruning keeps end points.
     """
-    h = _convolution_halfwidth(f, halfwidth)
-    offsets = jnp.asarray(CONVOLUTION_OFFSETS, f.xs.dtype)
-    t = (f.xs[:, None] + center + h * offsets).reshape(-1)
-    keep = jnp.repeat(_valid(f), offsets.shape[0])
-    if f.circular:
-        t = jnp.concatenate([wrap_angle(t), jnp.array([-PI, PI])])
-        keep = jnp.concatenate([keep, jnp.ones(2, bool)])
-    t, keep = _sorted_candidates(t, keep)
-    vals = _convolved(f, _kinks(f), center, h, t)
-    if not f.circular:
-        vals = jnp.maximum(vals, 0.0)  # rounding below zero far out in the tails
-    return prune(t, vals, keep, f.capacity, threshold, f.circular)
+    return simplify([convolution_candidates(f, center, halfwidth)], f.capacity, threshold)[0]
 
 
 def convolution_error(f: PWL, center: jax.Array, halfwidth: jax.Array, out: PWL) -> jax.Array:
