@@ -204,28 +204,29 @@ def main_cluster(d: PWL, frac: float = 0.1):
 
 THRESHOLD_ROUNDS = 4  # rounds of removal below the area threshold
 CAP_ROUNDS = 3  # rounds of removal of the smallest areas while over capacity
-CUT_STEPS = 3  # steps of the search for the cap's cut; CUT_WAYS**CUT_STEPS levels
-CUT_WAYS = 16
+CUT_WAYS = 4  # levels tested at once by a step of the search for the cap's cut
+CUT_STEPS = 6  # steps of that search: CUT_WAYS**CUT_STEPS = 4096 levels
 
 
 def _cap_cut(la: jax.Array, capacity: int) -> jax.Array:
     """About the log area at or below which interior points must go for at most
     ``capacity`` points to remain (-inf if none must), the two end points staying.
 
-    A search over the range of the finite log areas, each step counting the areas
-    below ``CUT_WAYS`` levels at once: a few fused counts, where an exact rank needs a
-    sort (slow on CPU) and a bisection a dependent step per halving. A cap needs no
-    exact rank: the cut is within 1/4096 of the range above the exact one.
+    A search over the range of the finite log areas, each step counting the areas at
+    or below ``CUT_WAYS`` levels at once: half the dependent steps of a bisection (a
+    GPU runs each as a kernel), where an exact rank needs a sort (slow on CPU). A cap
+    needs no exact rank: the cut is at most 1/4096 of the range above the exact one.
     """
     finite = jnp.isfinite(la)
     n_out = jnp.sum(finite) - (capacity - 2)
-    lo = jnp.min(jnp.where(finite, la, jnp.inf)) - 1e-3
+    la = jnp.where(finite, la, jnp.inf)
+    lo = jnp.min(la) - 1e-3
     hi = jnp.max(jnp.where(finite, la, -jnp.inf)) + 1e-3
-    levels = jnp.arange(1, CUT_WAYS + 1, dtype=la.dtype) / CUT_WAYS
+    levels = jnp.arange(1, CUT_WAYS + 1, dtype=la.dtype)[:, None] / CUT_WAYS
     for _ in range(CUT_STEPS):
         step = hi - lo
-        below = (la[:, None] <= lo + step * levels) & finite[:, None]
-        j = jnp.sum(jnp.sum(below, axis=0) < n_out)  # levels with too few below
+        below = jnp.sum(jnp.where(la <= lo + step * levels, 1.0, 0.0), axis=-1)
+        j = jnp.sum(below < n_out)  # levels with too few at or below them
         lo, hi = lo + step * j / CUT_WAYS, lo + step * (j + 1) / CUT_WAYS
     return jnp.where(n_out > 0, hi, -jnp.inf)
 
@@ -259,15 +260,18 @@ def _prune_front(xs: jax.Array, ys: jax.Array, count: jax.Array, capacity: int,
     prev = jnp.maximum(idx - 1, 0)  # the end points link to themselves
     nxt = jnp.minimum(idx + 1, final)
 
+    points = jnp.stack([xs, ys], -1)  # gathered by rows: one gather per neighbour
+
     def areas(mask, prev, nxt):
         """Log triangle area of each kept interior point (inf elsewhere), and whether
         it is a local minimum of (area, index) among the kept points."""
-        a = 0.5 * jnp.abs((xs - xs[prev]) * (ys[nxt] - ys[prev])
-                          - (xs[nxt] - xs[prev]) * (ys - ys[prev]))
+        (xp, yp), (xn, yn) = points[prev].T, points[nxt].T
+        a = 0.5 * jnp.abs((xs - xp) * (yn - yp) - (xn - xp) * (ys - yp))
         interior = mask & (idx > 0) & (idx < final)
         la = jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf)
-        below_prev = (la < la[prev]) | ((la == la[prev]) & (idx < prev)) | (prev == idx)
-        below_next = (la < la[nxt]) | ((la == la[nxt]) & (idx < nxt)) | (nxt == idx)
+        la_prev, la_next = la[prev], la[nxt]
+        below_prev = (la < la_prev) | ((la == la_prev) & (idx < prev)) | (prev == idx)
+        below_next = (la < la_next) | ((la == la_next) & (idx < nxt)) | (nxt == idx)
         return la, below_prev & below_next & jnp.isfinite(la)
 
     # a threshold <= 0 removes nothing below it (log 0 = -inf)
@@ -281,8 +285,11 @@ def _prune_front(xs: jax.Array, ys: jax.Array, count: jax.Array, capacity: int,
         else:  # the last round enforces the cap alone, on every point at or below the cut
             drop = jnp.isfinite(la) & (la <= _cap_cut(la, capacity))
         mask = mask & ~drop
-        prev = jnp.where(drop[prev], prev[prev], prev)
-        nxt = jnp.where(drop[nxt], nxt[nxt], nxt)
+        # a link to a dropped point takes that point's link (one gather each way)
+        moved_prev = jnp.where(drop, prev, -1)[prev]
+        moved_next = jnp.where(drop, nxt, -1)[nxt]
+        prev = jnp.where(moved_prev >= 0, moved_prev, prev)
+        nxt = jnp.where(moved_next >= 0, moved_next, nxt)
     px, py, n = _compact(xs, ys, mask, capacity)
     return normalize(PWL(px, py, n, circular=False))
 
