@@ -204,31 +204,46 @@ def main_cluster(d: PWL, frac: float = 0.1):
 
 THRESHOLD_ROUNDS = 4  # rounds of removal below the area threshold
 CAP_ROUNDS = 3  # rounds of removal of the smallest areas while over capacity
-CUT_WAYS = 4  # levels tested at once by a step of the search for the cap's cut
+CUT_WAYS = 4  # levels tested at once by a step of the CPU's search for the cap's cut
 CUT_STEPS = 6  # steps of that search: CUT_WAYS**CUT_STEPS = 4096 levels
 
 
-def _cap_cut(la: jax.Array, capacity: int) -> jax.Array:
-    """About the log area at or below which interior points must go for at most
-    ``capacity`` points to remain (-inf if none must), the two end points staying.
+def _cut_by_rank(la: jax.Array, capacity: int) -> jax.Array:
+    """The (capacity - 1)-th largest of ``la`` (finite or -inf), -inf if there are fewer
+    finite ones: one ``top_k``, exact."""
+    return jax.lax.top_k(la, capacity - 1)[0][-1]
 
-    A search over the range of the finite log areas, each step counting the areas at
-    or below ``CUT_WAYS`` levels at once: half the dependent steps of a bisection (a
-    GPU runs each as a kernel), where an exact rank needs a sort (slow on CPU). A cap
-    needs no exact rank: the cut is at most 1/4096 of the range above the exact one.
-    """
+
+def _cut_by_search(la: jax.Array, capacity: int) -> jax.Array:
+    """The same cut from above, within 1/4096 of the range of the finite ``la``: a
+    search whose every step counts the values at or below ``CUT_WAYS`` levels at once."""
     finite = jnp.isfinite(la)
     n_out = jnp.sum(finite) - (capacity - 2)
-    la = jnp.where(finite, la, jnp.inf)
-    lo = jnp.min(la) - 1e-3
-    hi = jnp.max(jnp.where(finite, la, -jnp.inf)) + 1e-3
+    lo = jnp.min(jnp.where(finite, la, jnp.inf)) - 1e-3
+    hi = jnp.max(la) + 1e-3
     levels = jnp.arange(1, CUT_WAYS + 1, dtype=la.dtype)[:, None] / CUT_WAYS
     for _ in range(CUT_STEPS):
         step = hi - lo
-        below = jnp.sum(jnp.where(la <= lo + step * levels, 1.0, 0.0), axis=-1)
+        below = jnp.sum(jnp.where(finite & (la <= lo + step * levels), 1.0, 0.0), axis=-1)
         j = jnp.sum(below < n_out)  # levels with too few at or below them
         lo, hi = lo + step * j / CUT_WAYS, lo + step * (j + 1) / CUT_WAYS
     return jnp.where(n_out > 0, hi, -jnp.inf)
+
+
+def _cap_cut(la: jax.Array, capacity: int) -> jax.Array:
+    """The log area at or below which interior points must go for at most ``capacity``
+    points to remain (-inf if none must), the two end points staying: the
+    (capacity - 1)-th largest finite one.
+
+    la: (K,) log areas, inf where not an interior point. A GPU takes the exact rank
+    from one ``top_k`` (a sort kernel); a CPU sorts slowly, so there a short search
+    finds it from above, within 1/4096 of the range (a cap needs no exact rank).
+    """
+    if la.shape[0] < capacity:
+        return jnp.float32(-jnp.inf)
+    la = jnp.where(jnp.isfinite(la), la, -jnp.inf)
+    return jax.lax.platform_dependent(la, cpu=lambda a: _cut_by_search(a, capacity),
+                                      default=lambda a: _cut_by_rank(a, capacity))
 
 
 def _compact(xs: jax.Array, ys: jax.Array, mask: jax.Array, capacity: int):
