@@ -202,7 +202,7 @@ def main_cluster(d: PWL, frac: float = 0.1):
     return mass, mu, jnp.sqrt(var)
 
 
-THRESHOLD_ROUNDS = 4  # rounds of removal below the area threshold
+THRESHOLD_ROUNDS = 3  # rounds of removal below the area threshold
 CAP_ROUNDS = 3  # rounds of removal of the smallest areas while over capacity
 CUT_WAYS = 4  # levels tested at once by a step of the CPU's search for the cap's cut
 CUT_STEPS = 6  # steps of that search: CUT_WAYS**CUT_STEPS = 4096 levels
@@ -274,31 +274,36 @@ def _prune_front(xs: jax.Array, ys: jax.Array, count: jax.Array, capacity: int,
     mask = idx < count
     prev = jnp.maximum(idx - 1, 0)  # the end points link to themselves
     nxt = jnp.minimum(idx + 1, final)
-
     points = jnp.stack([xs, ys], -1)  # gathered by rows: one gather per neighbour
 
-    def areas(mask, prev, nxt):
-        """Log triangle area of each kept interior point (inf elsewhere), and whether
-        it is a local minimum of (area, index) among the kept points."""
+    def log_areas(mask, prev, nxt):
+        """Log triangle area of each kept interior point, inf elsewhere."""
         (xp, yp), (xn, yn) = points[prev].T, points[nxt].T
         a = 0.5 * jnp.abs((xs - xp) * (yn - yp) - (xn - xp) * (ys - yp))
         interior = mask & (idx > 0) & (idx < final)
-        la = jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf)
-        la_prev, la_next = la[prev], la[nxt]
-        below_prev = (la < la_prev) | ((la == la_prev) & (idx < prev)) | (prev == idx)
-        below_next = (la < la_next) | ((la == la_next) & (idx < nxt)) | (nxt == idx)
-        return la, below_prev & below_next & jnp.isfinite(la)
+        return jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf)
+
+    def independent(small, mask, prev, nxt, parity):
+        """The ``small`` points of one rank parity among the kept ones, and those whose
+        kept neighbours are not small: no two are neighbours, and in a run of small
+        points every other one goes (local minima of the area would take one a run
+        where areas change monotonically, as on a smooth density sampled densely)."""
+        rank = jnp.cumsum(mask)
+        lone = ~(small[prev] & (prev != idx)) & ~(small[nxt] & (nxt != idx))
+        return small & ((rank % 2 == parity) | lone)
 
     # a threshold <= 0 removes nothing below it (log 0 = -inf)
     log_threshold = jnp.where(threshold > 0, jnp.log(jnp.maximum(threshold, 1e-30)), -jnp.inf)
     for i in range(THRESHOLD_ROUNDS + CAP_ROUNDS + 1):
-        la, minimum = areas(mask, prev, nxt)
-        if i < THRESHOLD_ROUNDS:
-            drop = minimum & (la < log_threshold)
-        elif i < THRESHOLD_ROUNDS + CAP_ROUNDS:
-            drop = minimum & ((la < log_threshold) | (la <= _cap_cut(la, capacity)))
-        else:  # the last round enforces the cap alone, on every point at or below the cut
-            drop = jnp.isfinite(la) & (la <= _cap_cut(la, capacity))
+        la = log_areas(mask, prev, nxt)
+        if i == THRESHOLD_ROUNDS + CAP_ROUNDS:
+            # the last round enforces the cap alone, on every point at or below the cut
+            mask = mask & ~(jnp.isfinite(la) & (la <= _cap_cut(la, capacity)))
+            break
+        small = la < log_threshold
+        if i >= THRESHOLD_ROUNDS:
+            small = small | (la <= _cap_cut(la, capacity))
+        drop = independent(small & jnp.isfinite(la), mask, prev, nxt, i % 2)
         mask = mask & ~drop
         # a link to a dropped point takes that point's link (one gather each way)
         moved_prev = jnp.where(drop, prev, -1)[prev]
@@ -315,12 +320,13 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
 
     xs, ys, keep: (K,) candidate points sorted by x and a mask of the usable ones.
     The area of the triangle a point makes with its two neighbours is exactly the L1
-    change its removal makes. A round removes, at once, the interior points that are
-    local minima of (area, index) (never neighbours, so their areas add up) and are
-    small enough: below ``threshold`` in ``THRESHOLD_ROUNDS`` rounds, then, while over
-    ``capacity``, among the smallest that must go (or below the threshold) in
-    ``CAP_ROUNDS`` more. Points still over capacity after that go by smallest area in
-    one last round. End points are never removed; the count never grows.
+    change its removal makes. A round removes, at once, small interior points no two of
+    which are neighbours (so their areas add up): every other one of each run of small
+    points, by rank among the kept points. Small is below ``threshold`` in
+    ``THRESHOLD_ROUNDS`` rounds, then, while over ``capacity``, below the threshold or
+    among the smallest that must go in ``CAP_ROUNDS`` more. Points still over capacity
+    after that go by smallest area in one last round. End points are never removed; the
+    count never grows.
     The rounds are unrolled and every trip count is fixed, so under vmap no robot waits
     for another and a GPU runs each round as a few fused kernels, with no loop.
     Returns a normalized PWL of the given capacity.
