@@ -233,6 +233,85 @@ def test_prune_removes_only_small_triangles():
     assert np.asarray(out.xs[: int(out.count)]).tolist() == [0.0, 1.0, 1.5, 2.0]
 
 
+def _visvalingam(xs, ys, capacity, threshold):
+    """Sequential NumPy reference (Visvalingam-Whyatt): drop the interior point of the
+    smallest triangle, one at a time, while over capacity or below the threshold."""
+    x, y = list(xs), list(ys)
+    while len(x) > 2:
+        a = [abs((x[i] - x[i - 1]) * (y[i + 1] - y[i - 1])
+                 - (x[i + 1] - x[i - 1]) * (y[i] - y[i - 1])) / 2 for i in range(1, len(x) - 1)]
+        j = int(np.argmin(a))
+        if len(x) <= capacity and a[j] >= threshold:
+            break
+        del x[j + 1], y[j + 1]
+    return np.array(x), np.array(y)
+
+
+def _smooth_dense(rng, k):
+    """A smooth density of a few rounded bumps sampled at k points: long runs of small,
+    slowly changing triangles, as after a convolution."""
+    xs = np.sort(rng.uniform(-1.0, 1.0, k))
+    xs[0], xs[-1] = -1.0, 1.0
+    c, w, h = rng.uniform(-0.8, 0.8, 4), rng.uniform(0.05, 0.3, 4), rng.uniform(0.2, 1.0, 4)
+    ys = np.sum(h * np.maximum(0.0, 1 - np.abs(xs[:, None] - c) / w) ** 2, 1)
+    ys[0] = ys[-1] = 0.0
+    return xs, ys / np.trapezoid(ys, xs)
+
+
+def test_prune_is_close_to_sequential_removal():
+    """Pruning 120 points to 32 in parallel rounds loses little against removing the
+    smallest triangle one at a time: L1 to the unpruned density (grid, float64) at most
+    1.6x the reference's on average and 4x on any density (rounds that took only local
+    minima of the area lost about 10x on average here)."""
+    rng = np.random.default_rng(3)
+    k, capacity, threshold = 120, 32, 1e-4
+    pts = [_smooth_dense(rng, k) for _ in range(BATCH)]
+    xs = np.stack([p[0] for p in pts]).astype(np.float32)
+    ys = np.stack([p[1] for p in pts]).astype(np.float32)
+    out = _prune(jnp.asarray(xs), jnp.asarray(ys), jnp.ones((BATCH, k), bool), capacity,
+                 threshold)
+    ours, ref = [], []
+    for i in range(BATCH):
+        grid = np.linspace(-1.0, 1.0, 40001)
+        exact = np.interp(grid, xs[i], ys[i])
+        n = int(out.count[i])
+        assert n <= capacity
+        got = np.interp(grid, np.asarray(out.xs[i][:n], np.float64),
+                        np.asarray(out.ys[i][:n], np.float64))
+        rx, ry = _visvalingam(xs[i].astype(np.float64), ys[i].astype(np.float64), capacity,
+                              threshold)
+        ours.append(np.sum(np.abs(got - exact)) * (grid[1] - grid[0]))
+        ref.append(np.sum(np.abs(np.interp(grid, rx, ry) - exact)) * (grid[1] - grid[0]))
+    ours, ref = np.array(ours), np.array(ref)
+    assert ours.mean() <= 1.6 * ref.mean(), (ours.mean(), ref.mean())
+    assert np.all(ours <= 4 * ref + 1e-4), (ours, ref)
+
+
+def test_cap_cut_is_the_rank_from_top_k_or_just_above_from_the_search():
+    """The cap's cut, the (capacity - 1)-th largest finite log area (-inf if fewer), against
+    NumPy's sort: exact from top_k (the GPU's way), at most 1/4096 of the range above it
+    from the search (the CPU's way)."""
+    rng = np.random.default_rng(5)
+    capacity = 16
+    la = rng.normal(-8.0, 3.0, (BATCH, 50)).astype(np.float32)
+    n_finite = rng.integers(5, 50, BATCH)
+    n_finite[:2] = (capacity - 2, capacity - 1)  # none or one must go
+    for i, n in enumerate(n_finite):
+        la[i, n:] = np.inf  # not interior points
+    masked = jnp.asarray(np.where(np.isfinite(la), la, -np.inf))
+    rank = np.asarray(jax.vmap(lambda a: pwl._cut_by_rank(a, capacity))(masked))
+    search = np.asarray(jax.vmap(lambda a: pwl._cut_by_search(a, capacity))(masked))
+    for i, n in enumerate(n_finite):
+        finite = np.sort(la[i, :n])[::-1]
+        if n < capacity - 1:
+            assert rank[i] == -np.inf and search[i] == -np.inf
+            continue
+        want = finite[capacity - 2]
+        assert rank[i] == want
+        span = finite[0] - finite[-1] + 2e-3
+        assert want <= search[i] <= want + span / 4096 * 1.01, (i, search[i], want)
+
+
 _evaluate = jax.jit(jax.vmap(pwl.evaluate))
 
 
