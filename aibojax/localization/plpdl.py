@@ -131,9 +131,7 @@ def _unpair(t):
 
 def _clusters(state: PLPDLState):
     """Main-cluster (mass (3,), mean (3,), std (3,)) of the x, y and theta densities."""
-    xy = jax.vmap(pwl.main_cluster)(_pair(state.x, state.y))
-    th = pwl.main_cluster(state.theta)
-    return tuple(jnp.append(a, b) for a, b in zip(xy, th, strict=True))
+    return pwl.main_clusters([state.x, state.y, state.theta])
 
 
 def estimate(state: PLPDLState):
