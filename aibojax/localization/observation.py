@@ -236,22 +236,8 @@ def _inverse3(a: jax.Array) -> jax.Array:
     b = jnp.roll(a, -1, axis=0)
     c = jnp.roll(a, -2, axis=0)
     cof = jnp.cross(b, c)  # row i: cofactors of a's row i
-    det = a[0, 0] * cof[0, 0] + a[0, 1] * cof[0, 1] + a[0, 2] * cof[0, 2]
+    det = jnp.dot(a[0], cof[0])
     return cof.T / det
-
-
-def _normal_equations(jac: jax.Array, r: jax.Array):
-    """(J^T J, J^T r) for J (M, 3) and r (M,), summed over the M rows one by one: a matrix
-    product this small is a library call of its own on a GPU, and a reduction a kernel
-    boundary, where a sum of a few products fuses with the work around it."""
-    rows = range(jac.shape[0])
-    return (sum(jac[i][:, None] * jac[i][None, :] for i in rows),
-            sum(jac[i] * r[i] for i in rows))
-
-
-def _times(m: jax.Array, v: jax.Array) -> jax.Array:
-    """m (3, 3) times v (3,), as ``_normal_equations`` sums."""
-    return m[:, 0] * v[0] + m[:, 1] * v[1] + m[:, 2] * v[2]
 
 
 def _refine_pair(pose0, lm_xy, obs, params: LocalizationParams, iterations: int = 3):
@@ -272,12 +258,12 @@ def _refine_pair(pose0, lm_xy, obs, params: LocalizationParams, iterations: int 
     pose = pose0
     for _ in range(iterations):  # unrolled: a loop costs a GPU more than three steps
         r = residual(pose)
-        jtj, jtr = _normal_equations(jax.jacfwd(residual)(pose), r)
-        delta = -_times(_inverse3(jtj + 1e-6 * jnp.eye(3)), jtr)
+        jac = jax.jacfwd(residual)(pose)
+        delta = _inverse3(jac.T @ jac + 1e-6 * jnp.eye(3)) @ (-jac.T @ r)
         pose = pose + jnp.clip(delta, -0.5, 0.5)
         pose = pose.at[2].set(wrap_angle(pose[2]))
-    jtj, _ = _normal_equations(jax.jacfwd(residual)(pose), jnp.zeros(4))
-    std = jnp.sqrt(jnp.abs(jnp.diag(_inverse3(jtj + 1e-6 * jnp.eye(3)))))
+    jac = jax.jacfwd(residual)(pose)
+    std = jnp.sqrt(jnp.abs(jnp.diag(_inverse3(jac.T @ jac + 1e-6 * jnp.eye(3)))))
     good = jnp.all(jnp.isfinite(pose)) & jnp.all(jnp.isfinite(std))
     return jnp.where(good, pose, pose0), jnp.where(good, jnp.minimum(std, 2.0), 2.0)
 
