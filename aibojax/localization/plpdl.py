@@ -131,7 +131,9 @@ def _unpair(t):
 
 def _clusters(state: PLPDLState):
     """Main-cluster (mass (3,), mean (3,), std (3,)) of the x, y and theta densities."""
-    return pwl.main_clusters([state.x, state.y, state.theta])
+    xy = jax.vmap(pwl.main_cluster)(_pair(state.x, state.y))
+    th = pwl.main_cluster(state.theta)
+    return tuple(jnp.append(a, b) for a, b in zip(xy, th, strict=True))
 
 
 def estimate(state: PLPDLState):

@@ -167,33 +167,6 @@ def mode(d: PWL) -> jax.Array:
     return d.xs[jnp.argmax(d.ys)]
 
 
-def _cluster(xs, ys, count, circular, frac: float):
-    """``main_cluster`` of the density (xs, ys, count); ``circular`` a bool, or a traced
-    one (both kinds of cluster are computed, and one is selected)."""
-    n = xs.shape[-1]
-    idx = jnp.arange(n)
-    valid = idx < count
-    top = jnp.argmax(ys)
-    below = (ys < frac * ys[top]) & valid
-    last = count - 1
-    left = jnp.max(jnp.where(below & (idx < top), idx, -1))
-    right = jnp.min(jnp.where(below & (idx > top), idx, n))
-    seg = jnp.arange(n - 1)
-    inside = (seg >= jnp.maximum(left, 0)) & (seg < jnp.minimum(right, last))
-    # Circular: without a low point on one side, the run goes on from the other end of
-    # the array: point count-1 and point 0 are the same angle.
-    left_wrap = jnp.max(jnp.where(below & (idx > top), idx, -1))
-    right_wrap = jnp.min(jnp.where(below & (idx < top), idx, n))
-    wrapped = inside | ((left < 0) & (left_wrap >= 0) & (seg >= left_wrap) & (seg < last))
-    wrapped = wrapped | ((right >= n) & (right_wrap < n) & (seg < right_wrap))
-    wrapped = jnp.where((left < 0) & (right >= n), seg < last, wrapped)
-    segments = (xs[:-1], xs[1:], ys[:-1], ys[1:])
-    mass, mu, var = _linear_moments(*segments, inside.astype(ys.dtype))
-    c_mass, c_mu, c_std = _circular_moments(*segments, wrapped.astype(ys.dtype))
-    return (jnp.where(circular, c_mass, mass), jnp.where(circular, c_mu, mu),
-            jnp.where(circular, c_std, jnp.sqrt(var)))
-
-
 def main_cluster(d: PWL, frac: float = 0.1):
     """(mass, mean, std) of the peak around the mode, down to ``frac`` of its height.
 
@@ -201,18 +174,32 @@ def main_cluster(d: PWL, frac: float = 0.1):
     is below ``frac * max``; for a circular density the run may wrap through +-pi.
     Returns the cluster's mass (its share of the density), mean and standard deviation.
     """
-    return _cluster(d.xs, d.ys, d.count, d.circular, frac)
-
-
-def main_clusters(densities, frac: float = 0.1):
-    """``main_cluster`` of several densities of one capacity (linear or circular), as
-    one batch: (mass, mean, std), each (len(densities),)."""
-    def stacked(field):
-        return jnp.stack([getattr(d, field) for d in densities])
-
-    circular = jnp.array([d.circular for d in densities])
-    return jax.vmap(lambda *a: _cluster(*a, frac))(stacked("xs"), stacked("ys"),
-                                                   stacked("count"), circular)
+    n = d.capacity
+    idx = jnp.arange(n)
+    valid = idx < d.count
+    top = jnp.argmax(d.ys)
+    below = (d.ys < frac * d.ys[top]) & valid
+    last = d.count - 1
+    left = jnp.max(jnp.where(below & (idx < top), idx, -1))
+    right = jnp.min(jnp.where(below & (idx > top), idx, n))
+    seg = jnp.arange(n - 1)
+    if d.circular:
+        # Without a low point on one side, the run goes on from the other end of the
+        # array: point count-1 and point 0 are the same angle.
+        left_wrap = jnp.max(jnp.where(below & (idx > top), idx, -1))
+        right_wrap = jnp.min(jnp.where(below & (idx < top), idx, n))
+        inside = (seg >= jnp.maximum(left, 0)) & (seg < jnp.minimum(right, last))
+        inside = inside | ((left < 0) & (left_wrap >= 0) & (seg >= left_wrap) & (seg < last))
+        inside = inside | ((right >= n) & (right_wrap < n) & (seg < right_wrap))
+        no_low = (left < 0) & (right >= n)
+        inside = jnp.where(no_low, seg < last, inside)
+        mass, mu, std = moments(d, inside.astype(d.ys.dtype))
+        return mass, mu, std
+    lo = jnp.maximum(left, 0)
+    hi = jnp.minimum(right, last)
+    inside = ((seg >= lo) & (seg < hi)).astype(d.ys.dtype)
+    mass, mu, var = moments(d, inside)
+    return mass, mu, jnp.sqrt(var)
 
 
 THRESHOLD_ROUNDS = 3  # rounds of removal below the area threshold
