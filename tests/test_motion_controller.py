@@ -19,6 +19,7 @@ from aibojax.motion.controller import (
     command_velocity,
     fall_skill,
     idle_command,
+    learned_controller,
 )
 from aibojax.robot.kinematics import rotation
 
@@ -156,3 +157,25 @@ def test_vmaps_over_robots(ctl):
     s, target, _ = step(states, cmds, poses)
     assert target.shape == (batch, 18)
     np.testing.assert_array_equal(s.mode, [WALK, SKILL, SKILL, SKILL])
+
+
+def test_walk_phase_carries_over_a_change_of_gait():
+    """With the learned walk the cells' periods differ (0.24-0.34 s): the gait phase
+    advances by each 8 ms frame's share of that frame's period, so a command moving
+    between cells (ahead, sideways, ahead and turning) continues the step where the legs
+    are (NumPy sum of dt / period), instead of jumping by walk time x the change of
+    1 / period."""
+    ctl = learned_controller()
+    jitted = jax.jit(ctl.step)
+    s = ctl.init()
+    cmds = [idle_command(speed=1.0), idle_command(direction=np.pi / 2, speed=1.0),
+            idle_command(speed=1.0, turn=0.15)]
+    phase, periods = 0.0, set()
+    for k in range(150):
+        c = cmds[(k // 20) % 3]
+        s, _, info = jitted(s, c, UPRIGHT, jnp.zeros(2), jnp.bool_(False))
+        period = float(ctl.gait_fn(info.velocity)[0].period)
+        periods.add(round(period, 3))
+        phase = (phase + 0.008 / period) % 1.0
+        assert float(s.walk_phase) == pytest.approx(phase, abs=1e-4), k
+    assert max(periods) - min(periods) > 0.02  # the cells' periods differ

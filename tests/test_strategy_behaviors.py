@@ -94,13 +94,17 @@ def _decide(params, wm, game):
     return PLAYER.decide(params, wm, game)
 
 
-def _world(pose, ball_rel=None, t=5.0):
+def _world(pose, ball_rel=None, t=5.0, goal_rel=None):
+    """A world model that has seen the ball (and the sky-blue goal) at ``t``."""
     wm = PLAYER.init()
     rel = jnp.zeros((wmlib.NUM_SLOTS, 2))
     seen = jnp.zeros(wmlib.NUM_SLOTS, bool)
     if ball_rel is not None:
         rel = rel.at[0].set(jnp.asarray(ball_rel, jnp.float32))
         seen = seen.at[0].set(True)
+    if goal_rel is not None:
+        rel = rel.at[wmlib.GOALS.start + 1].set(jnp.asarray(goal_rel, jnp.float32))
+        seen = seen.at[wmlib.GOALS.start + 1].set(True)
     per = BeliefInput(time=jnp.float32(t), pose=jnp.asarray(pose, jnp.float32),
                          pose_reliability=jnp.float32(0.8), rel=rel, seen=seen,
                          reliability=jnp.full(wmlib.NUM_SLOTS, 0.9))
@@ -197,11 +201,12 @@ def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(s
     np.testing.assert_allclose(to_new(ball), spot, atol=1e-5)
     g = to_new(goal) - spot  # the ball's way to the goal, in the robot's new frame
     assert np.degrees(abs(np.arctan2(g[1], g[0]) - angle)) < 1e-3
-    # The walk heads for that point, facing it while far, and turns toward the aim near.
+    # The walk heads straight for that point (omnidirectionally) and turns toward the aim
+    # on the way, never faster than the walk turns the right way.
     direction = np.arctan2(target[1], target[0])
     np.testing.assert_allclose(float(out.walk.direction), direction, atol=1e-4)
-    face = direction if np.hypot(*target) > bh.FAR else turn
-    assert np.sign(float(out.walk.turn)) == np.sign(face)
+    assert np.sign(float(out.walk.turn)) == np.sign(turn)
+    assert abs(float(out.walk.turn)) <= bh.MAX_TURN + 1e-6
 
 
 def test_approach_kick_fires_only_on_the_spot_and_walks_around_a_ball_behind():
@@ -229,8 +234,21 @@ def test_approach_kick_fires_only_on_the_spot_and_walks_around_a_ball_behind():
 def test_approach_kick_player_kicks_instead_of_grabbing():
     kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
     spot = np.asarray(bh.KICK_SPOT[bh.STRAIGHT])
-    near = _decide(kicker, _world([1.0, -spot[1], 0.0], spot), _game(index=3))
+    pose = np.array([1.0, -spot[1], 0.0])
+    goal = np.array([2.7, 0.0]) - pose[:2]
+    near = _decide(kicker, _world(pose, spot, goal_rel=goal), _game(index=3))
     assert int(near.kick) == bh.STRAIGHT and not bool(near.owns_ball)
+    # Never having seen the goal it aims at, it stops and sweeps its head up for it
+    # instead of kicking; a rolling or far ball, or a goal seen lately, does not wait.
+    blind = _decide(kicker, _world(pose, spot), _game(index=3))
+    assert int(blind.kick) == bh.NO_KICK and bool(blind.looking)
+    assert float(blind.speed) == 0.0 and float(blind.turn) == 0.0
+    assert bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(0.0),
+                                   jnp.float32(bh.GOAL_FRESH + 0.1)))
+    assert not bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(1.0),
+                                       jnp.float32(bh.GOAL_FRESH + 0.1)))
+    assert not bool(bh.needs_goal_look(jnp.float32(0.8), jnp.float32(0.0),
+                                       jnp.float32(bh.GOAL_FRESH + 0.1)))
     grabber = _decide(pl.named_strategy("all_attack"), _world([1.0, -spot[1], 0.0], spot),
                       _game(index=3))
     assert int(grabber.kick) == bh.NO_KICK and float(grabber.speed) > 0  # walks in to grab

@@ -69,7 +69,7 @@ class AgentConfig:
     lost_after: float = 1.0
     track_ball_within: float = 0.6
     scan_period: float = 2.0
-    scan_turn: float = 0.4
+    scan_turn: float = 0.2  # the learned walk turns the wrong way beyond about 0.2
     frame_period: float = CAMERA_PERIOD
 
 

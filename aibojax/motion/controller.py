@@ -56,21 +56,27 @@ MAX_STEP = np.concatenate([np.tile(C.LEG_JOINT_MAX_SPEED, 4), C.HEAD_JOINT_MAX_S
 # Nominal limits for ``default_gait_fn`` (the default ellipse, not learned): forward,
 # backward, sideways (m/s), turn (rad/s). A walk table's measured limits replace them.
 DEFAULT_WALK_LIMITS = np.array([0.20, 0.15, 0.12, 1.5], np.float32)
-HEAD_TURN = 1.0  # turn fraction while the look target is beyond the head's reach
+# Turn rate (rad/s) while the look target is beyond the head's reach. The learned walk
+# follows turn rates up to about 1.1 rad/s in C MuJoCo (turn fraction 0.2 of its 5.3
+# rad/s table limit); at larger fractions its strides alias under the joint speed limits
+# and the robot turns slowly, often the wrong way.
+HEAD_TURN_RATE = 1.0
 WALK, SKILL = 0, 1
 
 
 @struct.dataclass
 class MotionState:
     """mode () int32 (WALK | SKILL); skill () int32; skill_t () s into the skill;
-    walk_t () s of walk phase; holding () bool, the ball is under the chin;
+    walk_phase () cycles of the gait in [0, 1) (integrated, so that a command changing
+    the gait's period moves on from where the legs are); holding () bool, the ball is
+    under the chin;
     mirror () bool, the skill plays mirrored left-right (a side get-up from the left side);
     targets (18,) rad, the last output (for the rate limit)."""
 
     mode: jax.Array
     skill: jax.Array
     skill_t: jax.Array
-    walk_t: jax.Array
+    walk_phase: jax.Array
     holding: jax.Array
     mirror: jax.Array
     targets: jax.Array
@@ -143,7 +149,7 @@ class MotionController:
 
     def init(self) -> MotionState:
         return MotionState(mode=jnp.int32(WALK), skill=jnp.int32(0), skill_t=jnp.float32(0),
-                           walk_t=jnp.float32(0), holding=jnp.bool_(False),
+                           walk_phase=jnp.float32(0), holding=jnp.bool_(False),
                            mirror=jnp.bool_(False), targets=jnp.asarray(STAND))
 
     def step(self, state: MotionState, command: Command, body_pose: jax.Array,
@@ -192,7 +198,8 @@ class MotionController:
         look = jnp.asarray(look_valid, bool) & ~holding
         p_body = body_pose[:3, :3].T @ (jnp.concatenate([look_target, jnp.zeros(1)])
                                         - body_pose[:3, 3])
-        turn = jnp.where(look & ~reach, HEAD_TURN * jnp.sign(p_body[1]), command.turn)
+        head_turn = jnp.minimum(1.0, HEAD_TURN_RATE / jnp.asarray(self.limits)[3])
+        turn = jnp.where(look & ~reach, head_turn * jnp.sign(p_body[1]), command.turn)
         velocity = command_velocity(command.replace(turn=turn), jnp.asarray(self.limits))
         moving = (jnp.abs(velocity) > 1e-6).any()
         params, wcmd = self.gait_fn(velocity)
@@ -207,8 +214,13 @@ class MotionController:
         params = WalkParams.from_vector((1.0 - share) * ahead
                                         + share * jnp.asarray(bank.hold_params))
         wcmd = wcmd.replace(irc=jnp.where(holding, jnp.asarray(bank.hold_irc), wcmd.irc))
-        walk_t = jnp.where(moving, state.walk_t + dt, 0.0)
-        legs, _ = walk_targets(params, wcmd, walk_t)
+        # The phase advances by this frame's share of the current period: the walk's
+        # ``t / period`` on an absolute clock would jump by walk time x the change of
+        # 1 / period whenever the command moves between learned cells (their periods
+        # are 0.24-0.34 s), and the legs would stumble at every change of command.
+        walk_phase = jnp.where(moving, jnp.mod(state.walk_phase + dt / params.period, 1.0),
+                               0.0)
+        legs, _ = walk_targets(params, wcmd, walk_phase * params.period)
         stand = jnp.asarray(STAND)
         legs = jnp.where(moving, legs, stand[:12])
         hold_pose = jnp.asarray(bank.joints)[sk.GRAB, -1]
@@ -225,7 +237,7 @@ class MotionController:
         target = jnp.where(running, skill_pose, limited)
         new = MotionState(mode=jnp.where(running, SKILL, WALK).astype(jnp.int32),
                           skill=skill.astype(jnp.int32), skill_t=skill_t.astype(jnp.float32),
-                          walk_t=walk_t.astype(jnp.float32), holding=holding,
+                          walk_phase=walk_phase.astype(jnp.float32), holding=holding,
                           mirror=mirror, targets=target.astype(jnp.float32))
         return new, target, MotionInfo(velocity, fallen, reach, accepted)
 

@@ -243,18 +243,34 @@ SPOT_TOLERANCE = jnp.asarray([[0.02, 0.008], [0.012, 0.012], [0.012, 0.012]], jn
 AIM_TOLERANCE = jnp.deg2rad(12.0)  # rad, heading error at which the kick still fires
 STANDOFF = 0.25  # m behind the spot a robot not yet behind the ball walks to first
 STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave the spot)
-# The approach's walk. The learned walk in physics follows a forward walk closely but
-# loses most of its speed to any large turn share, and barely moves at a small speed
-# fraction; it turns in place well (about 2 rad/s at 0.4 of the top turn rate). Far from
-# the spot the robot faces where it walks, turning gently, and first turns in place
-# toward a target more than ``TURN_FIRST`` off its heading; near it, it turns to the
-# aim, at no less than ``CREEP`` of full speed until on the spot.
-FAR = 0.5  # m
-TURN_FIRST = 0.6  # rad
-TURN_IN_PLACE = 0.4
+# The approach's walk. The learned walk in physics (C MuJoCo, calibrated servos, fixed
+# commands held 3 s) translates in any direction at full stride, 0.36-0.55 m/s (0.54
+# ahead, 0.38 sideways, 0.52 back), roughly in proportion to the speed fraction below it,
+# and keeps that speed while turning gently (0.43 m/s and 0.75 rad/s at a turn fraction
+# of 0.2); but turn fractions beyond about 0.2 alias the stride: 0.25-0.4 and 1.0
+# turn the robot slowly the wrong way, standing or walking. So the approach walks
+# straight at its target in whatever direction that lies (the omnidirectional walk: no
+# turning toward where it goes and back), turning toward the kick's aim meanwhile at no
+# more than ``MAX_TURN``, and creeps at no less than ``CREEP`` of full speed until on
+# the spot.
 CREEP = 0.25
-TURN_GAIN = (0.25, 1.0)  # turn fraction per radian of bearing, far and near
-MAX_TURN = 0.3
+TURN_GAIN = 1.0  # turn fraction per radian of aim error
+MAX_TURN = 0.2
+
+# Before a kick the robot makes sure of the goal it aims at: a robot near a still ball
+# that has not seen that goal for ``GOAL_FRESH`` s stops and sweeps its head up (its
+# estimate's heading may have drifted 10-60 degrees while the head followed the ball;
+# the goal posts put it right). The final approach from there takes 1-2 s with the head
+# on the ball, so the window must outlast it.
+LOOK_UP_RANGE = 0.5  # m, ball distance within which the robot looks up before kicking
+GOAL_FRESH = 3.0  # s
+
+
+def needs_goal_look(ball_dist: jax.Array, ball_speed: jax.Array, goal_age: jax.Array
+                    ) -> jax.Array:
+    """() bool: a robot about to kick should look for the goal first. ball_dist () m,
+    ball_speed () m/s, goal_age () s since it last saw the goal it attacks."""
+    return (ball_dist < LOOK_UP_RANGE) & (ball_speed < STILL_BALL) & (goal_age > GOAL_FRESH)
 
 
 class KickApproach(NamedTuple):
@@ -275,17 +291,12 @@ def _rot(a: jax.Array) -> jax.Array:
 
 
 def _approach_walk(target: jax.Array, aim: jax.Array) -> Walk:
-    """Walk to ``target`` (2,) robot frame, m; near it turn by ``aim`` (rad)."""
+    """Walk to ``target`` (2,) robot frame, m, turning by ``aim`` (rad) on the way."""
     dist = jnp.linalg.norm(target)
     direction = jnp.arctan2(target[1], target[0])
-    face = jnp.where(dist > FAR, direction, aim)
     speed = jnp.where(dist > 0.005, jnp.clip(dist / 0.15, CREEP, 1.0), 0.0)
-    gain = jnp.where(dist > FAR, TURN_GAIN[0], TURN_GAIN[1])
-    turn = jnp.clip(gain * wrap_angle(face), -MAX_TURN, MAX_TURN)
-    in_place = (dist > FAR) & (jnp.abs(direction) > TURN_FIRST)
-    return Walk(direction, jnp.where(in_place, 0.0, speed),
-                jnp.where(in_place, TURN_IN_PLACE * jnp.sign(direction), turn),
-                jnp.asarray(False))
+    turn = jnp.clip(TURN_GAIN * wrap_angle(aim), -MAX_TURN, MAX_TURN)
+    return Walk(direction, speed, turn, jnp.asarray(False))
 
 
 def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Array

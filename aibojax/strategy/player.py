@@ -257,12 +257,20 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         kick, kick_angle = shot_or_block(sit, is_goalie, params.shoot_range, half_length,
                                          goal_width)
         looking = ~sit.ball_ok & ~sit.holding
-        approach = bh.approach_kick(sit.ball_rel, sit.goal_rel, jnp.linalg.norm(sit.ball_vel))
-        kicks_now = params.approach_kick & i_grab
+        ball_speed = jnp.linalg.norm(sit.ball_vel)
+        approach = bh.approach_kick(sit.ball_rel, sit.goal_rel, ball_speed)
+        # The kicker first looks for the goal it attacks when it has not seen it lately.
+        goal_slot = wmlib.GOALS.start + (sit.sign > 0).astype(jnp.int32)
+        look_up = params.approach_kick & i_grab & bh.needs_goal_look(
+            sit.ball_dist, ball_speed, wm.time - wm.last_update[goal_slot])
+        kicks_now = params.approach_kick & i_grab & ~look_up
         kick = jnp.where(kicks_now, approach.kick, kick)
         kick_angle = jnp.where(kicks_now, approach.angle, kick_angle)
+        stand = bh.Walk(jnp.float32(0.0), jnp.float32(0.0), jnp.float32(0.0), jnp.asarray(False))
+        kick_walk = jax.tree.map(lambda a, b: jnp.where(look_up, a, b), stand, approach.walk)
         walk = walk_choice(sit, wm, i_grab, looking, targets[my_slot], walk_speed,
-                           ball_decel, params, field.goal_depth, approach.walk)
+                           ball_decel, params, field.goal_depth, kick_walk)
+        looking = looking | look_up
         head = jnp.where(looking, bh.head_scan(game.time),
                          jnp.clip(sit.ball_bearing, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT))
         return Command(
