@@ -58,17 +58,18 @@ def test_closed_loop_with_every_stage_real():
 
 def test_striker_kicks_the_ball_at_the_goal_and_scores():
     """The true-pose oracle (the decision and motion on their own), four worlds of the
-    striker start, 6 s: every robot walks behind the ball and kicks it at least 1 m
-    toward the goal, and at least one scores (measured: all four kicked 1.2-1.6 m within
-    2.6 s, two scored, at 4.9 and 5.1 s)."""
-    cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=6.0,
+    striker start, 10 s: every robot walks behind the ball and kicks it at least 1 m
+    toward the goal, walks after it and kicks again, and at least two score (measured:
+    all four kicked within 2.3 s, three scored, at 6.2, 6.6 and 8.1 s, each with its
+    second kick)."""
+    cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=10.0,
                             physics="mujoco", localization="oracle", stop_scored=True)
     trace = sc.run(cfg, progress=False)
     result = sc.summarize(cfg, trace)
     print(result)
     ball = np.asarray(trace.ball)
     assert (ball[:, :, 0].max(axis=1) - ball[:, 0, 0] >= 1.0).all(), ball[:, -1]
-    assert result["success"] >= 1, result
+    assert result["success"] >= 2, result
 
 
 @SLOW
