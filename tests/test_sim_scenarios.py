@@ -74,8 +74,8 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, closed-loop striker): "
-                   "the re-approach after a missed first kick is slow and PLPDL's heading "
-                   "is 10-60 degrees off at some kicks")
+                   "19 of 32 (59%) measured; PLPDL's mirror jumps and heading 27-44 degrees "
+                   "off at some kicks, balls left beside the goal near its line")
 def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
     within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement."""

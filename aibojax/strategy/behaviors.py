@@ -247,8 +247,8 @@ STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave t
 # commands held 3 s) translates in any direction at full stride, 0.36-0.55 m/s (0.54
 # ahead, 0.38 sideways, 0.52 back), roughly in proportion to the speed fraction below it,
 # and keeps that speed while turning gently (0.43 m/s and 0.75 rad/s at a turn fraction
-# of 0.2); but turn fractions beyond about 0.2 alias the stride: 0.25-0.4 and 1.0
-# turn the robot slowly the wrong way, standing or walking. So the approach walks
+# of 0.2); but turn fractions beyond about 0.2 alias the stride: 0.25-0.4 and 0.8
+# turn the robot the wrong way, 0.5-1.0 at most 0.9 rad/s. So the approach walks
 # straight at its target in whatever direction that lies (the omnidirectional walk: no
 # turning toward where it goes and back), turning toward the kick's aim meanwhile at no
 # more than ``MAX_TURN``, and creeps at no less than ``CREEP`` of full speed until on
@@ -260,7 +260,7 @@ MAX_TURN = 0.2
 # Before a kick the robot makes sure of the goal it aims at: a robot near a still ball
 # that has not seen that goal for ``GOAL_FRESH`` s stops and sweeps its head up (its
 # estimate's heading may have drifted 10-60 degrees while the head followed the ball;
-# the goal posts put it right). The final approach from there takes 1-2 s with the head
+# the goal posts give the localizer the heading back). The final approach from there takes 1-2 s with the head
 # on the ball, so the window must outlast it.
 LOOK_UP_RANGE = 0.5  # m, ball distance within which the robot looks up before kicking
 GOAL_FRESH = 3.0  # s
