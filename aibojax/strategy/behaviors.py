@@ -260,8 +260,8 @@ MAX_TURN = 0.2
 # Before a kick the robot makes sure of the goal it aims at: a robot near a still ball
 # that has not seen that goal for ``GOAL_FRESH`` s stops and sweeps its head up (its
 # estimate's heading may have drifted 10-60 degrees while the head followed the ball;
-# the goal posts give the localizer the heading back). The final approach from there takes 1-2 s with the head
-# on the ball, so the window must outlast it.
+# the goal posts give the localizer the heading back). The final approach from there
+# takes 1-2 s with the head on the ball, so the window must outlast it.
 LOOK_UP_RANGE = 0.5  # m, ball distance within which the robot looks up before kicking
 GOAL_FRESH = 3.0  # s
 
