@@ -31,12 +31,15 @@ from aibojax.motion import skills as sk
 from aibojax.motion.omni import DEFAULT_WALK_TABLE
 
 ROLL_SPEEDS = np.array([0.5, 1.0, 1.5, 2.0])  # m/s
+# Bins of the commanded |turn| fraction for the approach response: straight, gentle,
+# moderate and sharp corrections, and the full turn a robot facing away starts with.
+APPROACH_BINS = np.array([0.0, 0.05, 0.15, 0.3, 0.6, 0.99, 1.0001])
 
 
 def measure(worlds: int, seed: int, progress: bool = True) -> dict:
     """Every measurement of the table; keys as ``calibration.save`` takes them."""
     rng = np.random.default_rng(seed)
-    bar = tqdm(total=4 + len(sk.KICK_NAMES) + len(cal.FALL_POSES), desc="calibration",
+    bar = tqdm(total=6 + len(sk.KICK_NAMES) + len(cal.FALL_POSES), desc="calibration",
                disable=not progress)
     table_limits = rb.walk_limits(RobotConfig(walk_table=str(DEFAULT_WALK_TABLE)))[:3]
     walked = mc.walk_speeds(rng, worlds)
@@ -44,6 +47,14 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
     bar.update()
     turn = mc.turn_rate(rng, worlds)
     combined = mc.walk_while_turning(rng, worlds)
+    bar.update()
+    rest = mc.walk_from_rest(rng, worlds)
+    tau_walk, _ = mc.startup_time(rest["walk"])
+    tau_turn, _ = mc.startup_time(rest["turn"])
+    heading = mc.heading_diffusion(rest["yaw"])
+    bar.update()
+    limits = (fwd, back, side, float(np.median(turn)))
+    approach = mc.approach_gain(rng, worlds, limits, APPROACH_BINS)
     bar.update()
     rolled = mc.ball_roll(ROLL_SPEEDS)
     decel_each = ROLL_SPEEDS ** 2 / (2 * rolled)
@@ -72,7 +83,9 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
     bar.close()
     return {
         "walk": {"forward_speed": fwd, "backward_speed": back, "side_speed": side,
-                 "turn_rate": float(np.median(turn)), "shared_turn_budget": True},
+                 "turn_rate": float(np.median(turn)), "shared_turn_budget": True,
+                 "startup_s": {"walk": tau_walk, "turn": tau_turn}, "heading_noise": heading,
+                 "approach": {k: approach[k] for k in ("turn", "speed", "yaw")}},
         "ball_decel": decel, "kicks": kicks, "getup_s": getup,
         "time_to_ball": ttb[np.isfinite(ttb)],
         "source": {
@@ -89,6 +102,11 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
             "ball_roll": {"speeds": ROLL_SPEEDS.tolist(), "distances": rolled.tolist(),
                           "decel_each": decel_each.tolist()},
             "getup_success_rate": getup_rate,
+            "approach_bins": APPROACH_BINS.tolist(),
+            "approach_samples": approach["samples"],
+            "walk_from_rest_first_half_second": {
+                "walk_m_per_s": float(rest["walk"].mean(0)[62] / 0.5),
+                "turn_rad_per_s": float(rest["turn"].mean(0)[62] / 0.5)},
             "time_to_ball_not_reached": int((~np.isfinite(ttb)).sum()),
         },
     }
@@ -115,6 +133,12 @@ def main(argv=None) -> int:
               f"deg, launch {k['speed_mean']:.2f} m/s (peak {k['peak_speed_mean']:.2f})")
     print(f"walking forward while turning (turn command: [m/s, rad/s]): "
           f"{m['source']['walk_while_turning']}")
+    print(f"start-up time constants: walk {w['startup_s']['walk']:.3f} s, turn "
+          f"{w['startup_s']['turn']:.3f} s; heading noise {w['heading_noise']:.3f} rad/sqrt(s)")
+    a = w["approach"]
+    print("approach (|turn|: speed gain, yaw gain): " + ", ".join(
+        f"{t:.2f}: {v:.2f}, {y:.2f}" for t, v, y in zip(a["turn"], a["speed"], a["yaw"],
+                                                       strict=True)))
     print(f"get-up median s: {m['getup_s']} (success {m['source']['getup_success_rate']})")
     t = m["time_to_ball"]
     print(f"time to ball: median {np.median(t):.2f} s over {len(t)} reached, "

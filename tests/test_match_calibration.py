@@ -3,7 +3,9 @@ wrong one; the abstract engine reads the shipped table by default; and its distr
 of ball travel after a kick and of time to reach the ball agree with fresh physics trials
 (two-sample Kolmogorov-Smirnov test at the 1% level, and the means within a stated
 tolerance; 8 physics trials each, so the test catches gross disagreement only). Time to
-ball does not agree yet (expected failure, the reason in its marker)."""
+ball agrees since the table carries the walk's start-up and its response to the
+approach (walking while turning toward the ball); a table of the schema before them is
+rejected naming what it lacks."""
 
 import json
 
@@ -45,10 +47,26 @@ def _rewritten(tmp_path, change):
     ("kicks.block", lambda d: d["kicks"].pop("block")),
     ("schema_version", lambda d: d.update(schema_version=99)),
     ("time_to_ball", lambda d: d.update(time_to_ball=[1.0])),
+    ("walk.startup_s", lambda d: d["walk"].pop("startup_s")),
+    ("walk.startup_s.turn", lambda d: d["walk"]["startup_s"].update(turn=-0.1)),
+    ("walk.heading_noise", lambda d: d["walk"].update(heading_noise=None)),
+    ("walk.approach.yaw", lambda d: d["walk"]["approach"].update(yaw=[0.5])),
+    ("walk.approach.turn", lambda d: d["walk"]["approach"].update(
+        turn=d["walk"]["approach"]["turn"][::-1])),
 ])
 def test_load_names_the_wrong_field(tmp_path, field, change):
     with pytest.raises(TableError, match=f"'{field}"):
         cal.load(_rewritten(tmp_path, change))
+
+
+def test_a_version_1_table_is_rejected_naming_what_it_lacks(tmp_path):
+    def old(doc):
+        doc["schema_version"] = 1
+        for key in ("startup_s", "heading_noise", "approach"):
+            doc["walk"].pop(key)
+
+    with pytest.raises(TableError, match="'schema_version' is 1.*'walk.startup_s'"):
+        cal.load(_rewritten(tmp_path, old))
 
 
 def test_abstract_engine_reads_the_table_by_default(table):
@@ -58,6 +76,10 @@ def test_abstract_engine_reads_the_table_by_default(table):
     speed, speed_sd, _, angle_sd = table.kick_arrays()
     np.testing.assert_allclose(sim.kick_speed, speed)
     np.testing.assert_allclose(sim.kick_angle_sd, angle_sd)
+    assert (sim.cfg.robot.startup_walk_s, sim.cfg.robot.startup_turn_s) == table.startup
+    np.testing.assert_allclose(sim.cfg.robot.turn_noise,
+                               table.heading_noise / np.sqrt(sim.cfg.dt))
+    assert sim.walk_gain == table.walk_gain
     plain = MatchSimulator(MatchConfig(calibration=None))
     assert plain.cfg.ball.decel == MatchConfig().ball.decel  # the config's own numbers
     with pytest.raises(ConfigError, match="calibration"):
@@ -81,11 +103,6 @@ def test_kick_travel_agrees_with_physics():
     _agree(physics, abstract, mean_tol=0.3)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured 2026-12-16: abstract robots reach the ball in about 1.9 s where physics "
-    "takes 3.2 s (KS p = 0.009): the abstract walk has no start-up (physics walks 0.35 "
-    "m/s in its first 0.5 s against 0.50 after) and turns onto the ball faster; the "
-    "table does not calibrate either yet"))
 def test_time_to_ball_agrees_with_physics():
     sim = MatchSimulator(MatchConfig())
     # A robot not there within the trial counts as the trial's length (censored).

@@ -96,6 +96,52 @@ def test_speed_bound_lies_on_the_walk_ellipse():
     np.testing.assert_allclose(np.asarray(held), [0.7 * 0.3, 0.0], atol=1e-6)
 
 
+def _walk_commands(direction, speed, turn) -> Command:
+    n = len(direction)
+    return Command(direction=jnp.asarray(direction, jnp.float32),
+                   speed=jnp.asarray(speed, jnp.float32), turn=jnp.asarray(turn, jnp.float32),
+                   owns_ball=jnp.zeros(n, bool), head_pan=jnp.zeros(n),
+                   kick=jnp.full(n, bh.NO_KICK), kick_angle=jnp.zeros(n),
+                   role=jnp.zeros(n, jnp.int32), looking=jnp.zeros(n, bool))
+
+
+def test_walk_response_gain_interpolates_in_turn_and_speed():
+    limits = (0.5, 0.4, 0.3, 5.0)
+    gain = ((0.0, 0.5, 1.0), (0.8, 0.3, 0.5), (0.2, 0.1, 0.4))
+    turn = np.array([0.0, 0.25, -0.5, 0.8, 1.0, -1.0, 0.5, 0.5])
+    speed = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.5, 0.0, 0.4])
+    direction = np.array([0.0, 0.0, np.pi, np.pi / 2, 0.3, 0.0, 0.0, 0.0])
+    v, w = jax.vmap(rb.body_velocity, in_axes=(0, None, None, None, None, None))(
+        _walk_commands(direction, speed, turn), limits, jnp.asarray(False), 0.7, True, gain)
+    c, s = np.cos(direction), np.sin(direction)
+    top = 1 / np.hypot(c / np.where(c >= 0, 0.5, 0.4), s / 0.3)
+    speed_gain = np.interp(np.abs(turn), gain[0], gain[1])
+    yaw_gain = 1 + speed * (np.interp(np.abs(turn), gain[0], gain[2]) - 1)
+    np.testing.assert_allclose(np.hypot(*np.asarray(v).T), top * speed * speed_gain, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(w), turn * 5.0 * yaw_gain, atol=1e-5)
+    # turning in place: the full turn rate, whatever the gain at full speed
+    assert float(w[6]) == pytest.approx(2.5)
+
+
+def test_start_up_follows_a_first_order_lag():
+    dt, tau_walk, tau_turn, ticks = 0.1, 0.2, 0.35, 12
+    target = jnp.tile(jnp.array([[0.5, -0.1, 2.0]]), (8, 1))
+    moving = jnp.arange(8) < 7
+    walked, path = jnp.zeros((8, 3)), np.zeros((8, 3))
+    for _ in range(ticks):
+        mean, walked = rb.start_up(walked, target, moving, dt, tau_walk, tau_turn)
+        path += np.asarray(mean) * dt
+    t = ticks * dt
+    tau = np.array([tau_walk, tau_walk, tau_turn])
+    want = np.asarray(target[0]) * (t - tau * (1 - np.exp(-t / tau)))  # closed form
+    np.testing.assert_allclose(path[:7], np.broadcast_to(want, (7, 3)), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(walked[0]),
+                               np.asarray(target[0]) * (1 - np.exp(-t / tau)), rtol=1e-5)
+    np.testing.assert_array_equal(path[7], 0.0)  # a robot not walking stands
+    mean, walked = rb.start_up(jnp.zeros((8, 3)), target, moving, dt, 0.0, 0.0)
+    np.testing.assert_allclose(np.asarray(mean[:7]), np.asarray(target[:7]))  # no lag
+
+
 def test_motion_noise_has_its_closed_form_spread():
     cfg = RobotConfig(noise_rel=0.1, noise_abs=0.02, turn_noise=0.1)
     dt, n = 0.1, 4000

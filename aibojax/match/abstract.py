@@ -135,12 +135,14 @@ def send(channel: chlib.ChannelState, params: chlib.ChannelParams, msg: Message,
 
 
 class Moved(NamedTuple):
-    """Phase 4's result before the ball rolls: poses (8, 3), v_field (8, 2) m/s, busy
-    (8,) s, skill (8,) int32, pan (8,) rad; the ball (xy, vel (2,)) after a kick or a
+    """Phase 4's result before the ball rolls: poses (8, 3), v_field (8, 2) m/s, walked
+    (8, 3) robot-frame velocity at the tick's end (m/s, rad/s), busy (8,) s, skill (8,)
+    int32, pan (8,) rad; the ball (xy, vel (2,)) after a kick or a
     dribble; kicked, held () bool with the robot doing it (kicker, holder () int32)."""
 
     poses: jax.Array
     v_field: jax.Array
+    walked: jax.Array
     busy: jax.Array
     skill: jax.Array
     pan: jax.Array
@@ -188,6 +190,7 @@ class MatchState:
     tick: jax.Array  # () int32
     half: jax.Array  # () int32, 0 or 1
     poses: jax.Array  # (8, 3) true poses
+    walked: jax.Array  # (8, 3) robot-frame velocity (m/s, rad/s) the walk has reached
     busy: jax.Array  # (8,) s left of the running blocking skill
     skill: jax.Array  # (8,) int32 the running skill (index into KICKS) or NO_KICK
     pan: jax.Array  # (8,) head pan, rad
@@ -244,12 +247,14 @@ class MatchSimulator:
         self.kick_speed, self.kick_speed_sd = speed, speed * cfg.ball.kick_speed_noise
         self.kick_angle_bias = np.zeros_like(speed)
         self.kick_angle_sd = np.full_like(speed, cfg.ball.kick_angle_noise)
+        self.walk_gain = None  # the walk's response to walking while turning
         if cfg.calibration is not None:
             table = calibration.load(calibration.resolve(cfg.calibration))
             cfg = calibration.apply(cfg, table)
             self.kick_speed, self.kick_speed_sd, angle, self.kick_angle_sd = (
                 table.kick_arrays())
             self.kick_angle_bias = angle - np.asarray(bh.KICK_ANGLE)
+            self.walk_gain = table.walk_gain
         self.cfg = cfg
         self.field = field
         self.player = default_player(cfg, field) if player is None else player
@@ -295,7 +300,8 @@ class MatchSimulator:
                                        _game_info(jnp.int32(0), 0.0)))
         zeros2 = jnp.zeros(2, jnp.int32)
         return MatchState(
-            tick=jnp.int32(0), half=jnp.int32(0), poses=poses, busy=jnp.zeros(N),
+            tick=jnp.int32(0), half=jnp.int32(0), poses=poses, walked=jnp.zeros((N, 3)),
+            busy=jnp.zeros(N),
             skill=jnp.full(N, bh.NO_KICK, jnp.int32),
             pan=jnp.zeros(N), ball_xy=jnp.zeros(2), ball_vel=jnp.zeros(2),
             last_touch=jnp.int32(0), wm=wm, loc=loc, links=_stack(linklib.init_links()),
@@ -376,10 +382,15 @@ class MatchSimulator:
         in_chin = rb.ball_in_chin(state.poses, state.ball_xy)
         kicking = free & (cmd.kick >= 0)
         dribbling = free & cmd.owns_ball & in_chin & ~kicking
-        v_body, omega = jax.vmap(rb.body_velocity, in_axes=(0, None, 0, None, None))(
-            cmd, self.limits, dribbling, cfg.robot.dribble_factor, cfg.robot.shared_turn_budget)
-        poses, v_field = rb.move_robots(noise.motion, state.poses, v_body, omega,
-                                        free & ~kicking, cfg.dt, cfg.robot, field)
+        v_body, omega = jax.vmap(rb.body_velocity, in_axes=(0, None, 0, None, None, None))(
+            cmd, self.limits, dribbling, cfg.robot.dribble_factor, cfg.robot.shared_turn_budget,
+            self.walk_gain)
+        walking = free & ~kicking
+        mean, walked = rb.start_up(state.walked, jnp.concatenate([v_body, omega[:, None]], 1),
+                                   walking, cfg.dt, cfg.robot.startup_walk_s,
+                                   cfg.robot.startup_turn_s)
+        poses, v_field = rb.move_robots(noise.motion, state.poses, mean[:, :2], mean[:, 2],
+                                        walking, cfg.dt, cfg.robot, field)
         kick_id = jnp.clip(cmd.kick, 0, len(bh.KICKS) - 1)
         busy = jnp.where(kicking, bh.KICK_DURATION[kick_id], jnp.maximum(state.busy - cfg.dt,
                                                                            0.0))
@@ -395,7 +406,7 @@ class MatchSimulator:
         ball_xy = jnp.where(held, rb.chin_point(poses[hk]), ball_xy)
         ball_vel = jnp.where(held, v_field[hk], ball_vel)
         skill = jnp.where(kicking, kick_id, jnp.where(busy > 0, state.skill, bh.NO_KICK))
-        return Moved(poses=poses, v_field=v_field, busy=busy, skill=skill, pan=pan,
+        return Moved(poses=poses, v_field=v_field, walked=walked, busy=busy, skill=skill, pan=pan,
                      ball_xy=ball_xy, ball_vel=ball_vel, kicked=kicked, kicker=kk, held=held,
                      holder=hk)
 
@@ -445,6 +456,7 @@ class MatchSimulator:
         ball_xy = jnp.where(restart, 0.0, ball_xy)
         ball_vel = jnp.where(restart, 0.0, ball_vel)
         busy = jnp.where(restart, 0.0, moved.busy)
+        walked = jnp.where(restart, 0.0, moved.walked)
         skill = jnp.where(restart, bh.NO_KICK, moved.skill)
 
         s = state.stats
@@ -457,7 +469,8 @@ class MatchSimulator:
             dead_link_ticks=s.dead_link_ticks + jnp.sum(jnp.any(state.links.dead, axis=1)
                                                         & on),
         )
-        return state.replace(tick=tick, half=half, poses=poses, busy=busy, skill=skill,
+        return state.replace(tick=tick, half=half, poses=poses, walked=walked, busy=busy,
+                             skill=skill,
                              pan=moved.pan, ball_xy=ball_xy, ball_vel=ball_vel,
                              last_touch=last_touch, stats=stats)
 

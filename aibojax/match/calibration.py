@@ -9,6 +9,15 @@ motion controller and C MuJoCo with the match scene's calibrated ERS-7 servos by
   along each axis with the walk table), the turn rate (rad/s, turning in place at full
   command) and ``shared_turn_budget`` (walking while turning at full command is about
   half as fast in both, as ``robots.body_velocity``'s shared budget has it);
+  ``startup_s`` {walk, turn}: first-order time constants (s) of the walk's start-up from
+  standing, walking straight and turning in place at full command;
+  ``heading_noise``: rad / sqrt(s), the random walk of a straight walker's heading;
+  ``approach``: the walk's response to the match players' approach (walk toward the
+  ball while turning toward it, the command renewed every camera frame): per bin of the
+  commanded |turn| fraction ``turn``, the walked ``speed`` as a fraction of the walk
+  limits' speed in the commanded direction and the ``yaw`` rate as a fraction of the
+  commanded turn (fraction x turn rate); the abstract walk uses it in place of the
+  shared budget (``robots.body_velocity``);
 - ``ball_decel``: m/s^2, the ball's rolling deceleration on the carpet (from the
   distance balls rolled at known speeds: v0^2 / (2 d));
 - ``kicks``: per kick of ``aibojax.motion.skills.KICK_NAMES``, the ball's launch speed
@@ -27,6 +36,7 @@ takes its walk limits, turn rate, ball deceleration and kicks from it (``apply``
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from pathlib import Path
 
@@ -37,7 +47,8 @@ from aibojax.io.common import TableError, read_json_document, write_json_documen
 from aibojax.motion.skills import KICK_NAMES
 
 FORMAT = "aibojax.match_calibration"
-SCHEMA_VERSION = 1
+# 2: walk.startup_s, walk.heading_noise and walk.approach added (version 1 lacked them).
+SCHEMA_VERSION = 2
 DEFAULT_CALIBRATION = str(Path(__file__).resolve().parents[2] / "assets"
                           / "match_calibration.json")
 FALL_POSES = ("front", "back", "side")
@@ -49,10 +60,15 @@ REACH = 0.2  # m, torso-to-ball distance at which a robot has reached the ball
 @dataclasses.dataclass(frozen=True)
 class Calibration:
     """A loaded table: walk (forward, backward, side m/s, turn rad/s); ball_decel m/s^2;
-    kicks {name: {KICK_FIELDS}}; getup_s {pose: s or None}; time_to_ball (N,) s."""
+    kicks {name: {KICK_FIELDS}}; getup_s {pose: s or None}; time_to_ball (N,) s;
+    startup (walk, turn) s; heading_noise rad / sqrt(s); walk_gain (turn, speed, yaw)
+    tuples of the approach response (``robots.body_velocity``'s ``gain``)."""
 
     walk: tuple[float, float, float, float]
     shared_turn_budget: bool
+    startup: tuple[float, float]
+    heading_noise: float
+    walk_gain: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
     ball_decel: float
     kicks: dict
     getup_s: dict
@@ -85,8 +101,43 @@ def _number(doc: dict, key: str, where: str, path, low: float = 0.0,
     return float(v)
 
 
+def _reject_version_1(path) -> None:
+    """A clear error for a table of schema version 1 (before the walk's start-up)."""
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return  # read_json_document reports it
+    if isinstance(doc, dict) and doc.get("format") == FORMAT and doc.get("schema_version") == 1:
+        raise TableError(
+            f"{path}: field 'schema_version' is 1: that table predates the walk's start-up "
+            "and approach response (fields 'walk.startup_s', 'walk.heading_noise', "
+            f"'walk.approach' of version {SCHEMA_VERSION}); re-measure it with "
+            "eval/calibrate_match.py")
+
+
+def _approach(walk: dict, path) -> tuple:
+    a = walk.get("approach")
+    if not isinstance(a, dict):
+        raise TableError(f"{path}: field 'walk.approach' is missing or not an object")
+    cols = []
+    for key in ("turn", "speed", "yaw"):
+        v = a.get(key)
+        if (not isinstance(v, list) or len(v) < 2
+                or not all(isinstance(x, int | float) and not isinstance(x, bool)
+                           and 0.0 <= x <= 2.0 for x in v)):
+            raise TableError(f"{path}: field 'walk.approach.{key}' must be a list of >= 2 "
+                             f"numbers in [0, 2], got {v!r}")
+        cols.append(tuple(float(x) for x in v))
+    if len({len(c) for c in cols}) != 1 or any(np.diff(cols[0]) <= 0):
+        raise TableError(f"{path}: field 'walk.approach.turn' must increase and match "
+                         "'speed' and 'yaw' in length")
+    return tuple(cols)
+
+
 def load(path: str | Path = DEFAULT_CALIBRATION) -> Calibration:
-    """Read and check a calibration table; ``TableError`` naming the wrong field."""
+    """Read and check a calibration table; ``TableError`` naming the wrong field (a
+    version 1 table is rejected with what it lacks)."""
+    _reject_version_1(path)
     doc = read_json_document(path, FORMAT, SCHEMA_VERSION)
     for key in ("walk", "kicks", "getup_s"):
         if not isinstance(doc.get(key), dict):
@@ -99,6 +150,13 @@ def load(path: str | Path = DEFAULT_CALIBRATION) -> Calibration:
     if not isinstance(shared, bool):
         raise TableError(f"{path}: field 'walk.shared_turn_budget' is {shared!r}, expected "
                          "true or false")
+    startup = walk.get("startup_s")
+    if not isinstance(startup, dict):
+        raise TableError(f"{path}: field 'walk.startup_s' is missing or not an object")
+    startup = tuple(_number(startup, k, "walk.startup_s.", path, 0.0, 5.0)
+                    for k in ("walk", "turn"))
+    heading = _number(walk, "heading_noise", "walk.", path, 0.0, 5.0)
+    gain = _approach(walk, path)
     decel = _number(doc, "ball_decel", "", path, 1e-3, 20.0)
     kicks = {}
     for name in KICK_NAMES:
@@ -114,7 +172,8 @@ def load(path: str | Path = DEFAULT_CALIBRATION) -> Calibration:
     if (not isinstance(ttb, list) or len(ttb) < 2
             or not all(isinstance(t, int | float) and 0 <= t < 1e3 for t in ttb)):
         raise TableError(f"{path}: field 'time_to_ball' must be a list of >= 2 times in s")
-    return Calibration(walk=(*limits, turn), shared_turn_budget=shared, ball_decel=decel,
+    return Calibration(walk=(*limits, turn), shared_turn_budget=shared, startup=startup,
+                       heading_noise=heading, walk_gain=gain, ball_decel=decel,
                        kicks=kicks, getup_s=getup, time_to_ball=np.asarray(ttb, np.float64),
                        source=doc.get("source", {}))
 
@@ -131,12 +190,18 @@ def save(path: str | Path, walk: dict, ball_decel: float, kicks: dict, getup_s: 
 
 
 def apply(cfg, table: Calibration):
-    """A ``MatchConfig`` whose robot speed limits, turn rate and ball deceleration are
-    the table's (``walk_table`` cleared: the table already holds its speeds)."""
+    """A ``MatchConfig`` whose robot speed limits, turn rate, start-up, heading noise
+    (per tick of ``cfg.dt``: a random walk of ``heading_noise`` rad / sqrt(s)) and ball
+    deceleration are the table's (``walk_table`` cleared: the table already holds its
+    speeds). The approach response is not a config field: ``MatchSimulator`` takes
+    ``table.walk_gain``."""
     fwd, back, side, turn = table.walk
     robot = dataclasses.replace(cfg.robot, forward_speed=fwd, backward_speed=back,
                                 side_speed=side, turn_rate=turn, walk_table=None,
-                                shared_turn_budget=table.shared_turn_budget)
+                                shared_turn_budget=table.shared_turn_budget,
+                                startup_walk_s=table.startup[0],
+                                startup_turn_s=table.startup[1],
+                                turn_noise=table.heading_noise / math.sqrt(cfg.dt))
     ball = dataclasses.replace(cfg.ball, decel=table.ball_decel)
     return dataclasses.replace(cfg, robot=robot, ball=ball)
 

@@ -35,6 +35,10 @@ class RobotConfig:
     # Walking and turning share one budget (|v| / v_max + |omega| / turn_rate <= 1), as
     # the physics walk does (measured: aibojax.match.calibration sets it).
     shared_turn_budget: bool = False
+    # The walk's start-up: its velocity follows the command with these first-order time
+    # constants (s; 0: at once), walking and turning (measured: the calibration sets them).
+    startup_walk_s: float = field(default=0.0, metadata=non_negative())
+    startup_turn_s: float = field(default=0.0, metadata=non_negative())
 
     def __post_init__(self):
         if self.walk_table is not None:

@@ -112,24 +112,53 @@ def walk_limits(cfg: RobotConfig) -> tuple[float, float, float, float]:
 
 
 def body_velocity(cmd: Command, limits: tuple[float, float, float, float],
-                  holding: jax.Array, dribble_factor: float, shared_turn_budget: bool = False
-                  ) -> tuple[jax.Array, jax.Array]:
+                  holding: jax.Array, dribble_factor: float, shared_turn_budget: bool = False,
+                  gain: tuple | None = None) -> tuple[jax.Array, jax.Array]:
     """Commanded robot-frame velocity (2,) m/s and turn rate () rad/s within the walk's
     limits ``(forward, backward, side, turn)``: the speed bound in a direction lies on the
-    ellipse through the forward (or backward) and the side speed. With
-    ``shared_turn_budget`` both are scaled down together until the fractions of their
-    bounds sum to at most 1 (walking while turning is slower, as in physics)."""
+    ellipse through the forward (or backward) and the side speed.
+
+    ``gain`` (the calibration's walk response; replaces the shared budget): (turn (K,)
+    |turn| fractions, speed (K,), yaw (K,)) measured while walking at full speed and
+    turning by that fraction, interpolated linearly in |turn|; the walked speed is the
+    bound times the speed fraction times the speed gain, the turn rate the turn fraction
+    times the limit times a yaw gain that goes from 1 turning in place to the measured
+    one at full speed, linearly in the speed fraction. Without it and with
+    ``shared_turn_budget`` both fractions are scaled down together until they sum to at
+    most 1 (walking while turning is slower, as in physics)."""
     fwd, back, side, turn = limits
     c, s = jnp.cos(cmd.direction), jnp.sin(cmd.direction)
     vx_max = jnp.where(c >= 0, fwd, back)
     top = 1.0 / jnp.sqrt((c / vx_max) ** 2 + (s / side) ** 2)
     frac = jnp.clip(cmd.speed, 0.0, 1.0)
     turn_frac = jnp.clip(cmd.turn, -1.0, 1.0)
-    if shared_turn_budget:
+    if gain is not None:
+        at, speed_gain, yaw_gain = (jnp.asarray(g, jnp.float32) for g in gain)
+        t = jnp.abs(turn_frac)
+        frac = frac * jnp.interp(t, at, speed_gain)
+        turn_frac = turn_frac * (1.0 + jnp.clip(cmd.speed, 0.0, 1.0)
+                                 * (jnp.interp(t, at, yaw_gain) - 1.0))
+    elif shared_turn_budget:
         scale = 1.0 / jnp.maximum(1.0, frac + jnp.abs(turn_frac))
         frac, turn_frac = frac * scale, turn_frac * scale
     speed = frac * top * jnp.where(holding, dribble_factor, 1.0)
     return jnp.stack([c, s]) * speed, turn_frac * turn
+
+
+def start_up(walked: jax.Array, target: jax.Array, moving: jax.Array, dt: float,
+             tau_walk: float, tau_turn: float) -> tuple[jax.Array, jax.Array]:
+    """The walk's start-up: the robot-frame velocity (vx, vy m/s, yaw rate rad/s) follows
+    the commanded one with a first-order lag (time constants ``tau_walk``, ``tau_turn``
+    s; 0: at once), exactly for a command held over the tick. walked, target (8, 3),
+    moving (8,) bool (a robot not walking stops at once). Returns (mean velocity over
+    the tick, velocity at its end), each (8, 3)."""
+    tau = jnp.asarray([tau_walk, tau_walk, tau_turn], jnp.float32)
+    decay = jnp.where(tau > 0, jnp.exp(-dt / jnp.maximum(tau, 1e-9)), 0.0)
+    lag = jnp.where(tau > 0, tau / dt * (1.0 - decay), 0.0)
+    gap = walked - target
+    mean, end = target + gap * lag, target + gap * decay
+    keep = moving[:, None]
+    return jnp.where(keep, mean, 0.0), jnp.where(keep, end, 0.0)
 
 
 def move_robots(noise: jax.Array, poses: jax.Array, v_body: jax.Array,
