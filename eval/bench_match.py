@@ -5,6 +5,8 @@
     python eval/bench_match.py --engine physics --out out/bench/match_physics.json
                                [--path mujoco|mjx] [--per-side 4] [--frames 8] [--sizes 1,2]
                                [--localization plpdl] [--profile]
+    python eval/bench_match.py --engine physics --against-off 64 --out out/bench/off.json
+                               [--path mjx] [--strategy fuzzy_tsd] [--half-seconds 60]
 
 ``--engine physics`` times full-physics closed-loop matches (``aibojax.match.physics``:
 every robot renders, sees, localizes, decides and walks) over ``--frames`` camera frames
@@ -18,6 +20,17 @@ program takes the frame count as an argument and is timed at 0 frames and at
 each stage of a frame run alone, each compiled apart). Every batch size is its own
 program (one compile each). CPU defaults: 4v4, sizes 1,2, 8 frames; GPU: sizes
 1,64,256,1024.
+
+``--against-off N`` plays N full-physics matches (full pipeline: ``--localization``,
+default PLPDL) of ``--per-side`` robots running ``--strategy`` against a team whose
+robots are all switched off (``MatchParams.robot_off``; the playing team alternates
+between team 0 and team 1), two halves of ``--half-seconds``, as one batch of one
+program on ``--path`` (``tournament.switched_off_params``), and reports the playing
+team's goals for and against per match and its wins, draws and losses with 95%
+intervals (``tournament.versus_switched_off``), with the wall time. On a CPU only tiny
+sizes are affordable: a 4v4 match took about 0.24 s of wall time a camera frame on a
+shared 2-core CPU with oracle localization (more with PLPDL), so one 60 s half (1,875
+frames) is minutes per match.
 
 Each batch is one jitted ``vmap`` of ``MatchSimulator.play`` (one ``lax.scan`` over the
 ticks), sharded over every device (``aibojax.distributed``). Compile time is measured
@@ -48,7 +61,7 @@ from aibojax import distributed
 from aibojax.benchmark import compile_and_time, print_table, write_report
 from aibojax.config import ConfigError, load_config
 from aibojax.match.abstract import MatchSimulator
-from aibojax.match.config import MatchConfig, MatchJobConfig
+from aibojax.match.config import STRATEGY_KINDS, MatchConfig, MatchJobConfig
 from aibojax.strategy.player import named_strategy
 
 
@@ -199,6 +212,42 @@ def physics_main(args, cfg: MatchConfig) -> int:
     return 0
 
 
+def against_off_main(args) -> int:
+    """``--against-off``: the record of a team against switched-off opponents (see the
+    module docstring)."""
+    from aibojax.match import physics as ph
+    from aibojax.match import tournament
+
+    match = ph.PhysicsMatch(ph.PhysicsMatchConfig(
+        per_side=args.per_side, half_seconds=args.half_seconds, localization=args.localization,
+        physics=ph.PATH_SETTINGS[args.path]))
+    n = args.against_off
+    params, playing = tournament.switched_off_params(match, args.strategy, n,
+                                                     match.cfg.num_robots)
+    print(f"{n} matches {args.per_side}v{args.per_side}, {args.strategy} against switched-off "
+          f"robots, 2 x {args.half_seconds} s, path {args.path}, localization "
+          f"{args.localization}, backend {jax.default_backend()}, device {jax.devices()[0]}")
+    t0 = time.perf_counter()
+    books, _ = ph.play_batches(match, params, jax.random.key(args.seed), n, path=args.path)
+    wall = time.perf_counter() - t0
+    rec = tournament.versus_switched_off(books.score, playing)
+    row = {"matches": n, "wall_s": wall, "wins": rec["wins"], "draws": rec["draws"],
+           "losses": rec["losses"], "goals_for": rec["goals_for"],
+           "goals_against": rec["goals_against"], "mean_goal_diff": rec["mean_goal_diff"]}
+    print_table([row], list(row))
+    lo, hi = rec["mean_goal_diff_ci95"]
+    wlo, whi = rec["win_rate_ci95"]
+    print(f"goal difference per match {rec['mean_goal_diff']:+.2f} [{lo:+.2f}, {hi:+.2f}], "
+          f"win rate {rec['win_rate']:.0%} [{wlo:.0%}, {whi:.0%}]; beats the switched-off "
+          f"team (interval above 0): {lo > 0}")
+    write_report(args.out, "match_against_switched_off", [row], record=rec,
+                 scores=np.asarray(books.score).tolist(), playing_team=playing.tolist(),
+                 per_side=args.per_side, half_seconds=args.half_seconds,
+                 strategy=args.strategy, physics_path=args.path,
+                 localization=args.localization, physics=match.cfg.physics)
+    return 0
+
+
 def _sizes(text: str | None) -> list[int] | None:
     """``--sizes`` "1,1024,4096" -> [1, 1024, 4096]; None when not given."""
     if text is None:
@@ -228,6 +277,13 @@ def main(argv=None) -> int:
                     "oracle compiles far faster, for smoke tests)")
     ap.add_argument("--profile", action="store_true",
                     help="physics, mjx: also time each stage of a frame alone (compiles each)")
+    ap.add_argument("--against-off", type=int, default=None, metavar="N",
+                    help="physics: play N matches against switched-off robots instead")
+    ap.add_argument("--strategy", default="fuzzy_tsd",
+                    help="--against-off: the playing team's strategy")
+    ap.add_argument("--half-seconds", type=float, default=60.0,
+                    help="--against-off: s per half")
+    ap.add_argument("--seed", type=int, default=0, help="--against-off: match seed")
     ap.add_argument("overrides", nargs="*", help="key=value overrides, e.g. match.dt=0.05")
     args = ap.parse_args(argv)
     try:
@@ -245,9 +301,16 @@ def main(argv=None) -> int:
         from aibojax.match.physics import PhysicsMatchConfig
 
         try:
-            PhysicsMatchConfig(per_side=args.per_side, localization=args.localization)
+            PhysicsMatchConfig(per_side=args.per_side, localization=args.localization,
+                               half_seconds=args.half_seconds)
         except ConfigError as e:
             ap.error(str(e))
+        if args.against_off is not None:
+            if args.against_off < 1:
+                ap.error(f"--against-off {args.against_off}: must be >= 1")
+            if args.strategy not in STRATEGY_KINDS:
+                ap.error(f"--strategy {args.strategy!r}: must be one of {STRATEGY_KINDS}")
+            return against_off_main(args)
         return physics_main(args, cfg)
     backend = jax.default_backend()
     gpu = backend == "gpu"

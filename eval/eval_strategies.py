@@ -3,15 +3,25 @@
     aibojax strategies --config configs/match.yaml [--out DIR] [key=value ...]
     python eval/eval_strategies.py ...   (the same)
     python eval/eval_strategies.py --engine physics --per-side 2 --half-seconds 5 ...
+    python eval/eval_strategies.py --engine physics --path mjx --per-side 4 --compare \
+        match.half_duration=60 eval.matches_per_pairing=16 eval.batch_size=96
 
 ``--engine abstract`` (default) plays the abstract 2-D match; ``--engine physics``
 plays full-physics closed-loop matches (``aibojax.match.physics``; ``--path mujoco``, C
 MuJoCo on CPU threads, the default on a CPU, or ``--path mjx``, one jitted program per
 batch of ``eval.batch_size`` matches, the default on a GPU)
-of ``--per-side`` robots a team and two halves of ``--half-seconds``, on the same
-schedule (``eval.strategies``, ``eval.matches_per_pairing``, ``eval.seed``) with the
-same statistics; it writes ``results.json``, ``results.md``, ``round_robin.png`` and
-``replay.npz`` (the first match, ``aibojax.match.replay``).
+of ``--per-side`` robots a team and two halves of ``--half-seconds`` (default: the
+config's ``match.half_duration``), on the same schedule (``eval.strategies``,
+``eval.matches_per_pairing``, ``eval.seed``) with the same statistics; it writes
+``results.json``, ``results.md``, ``round_robin.png`` and ``replay.npz`` (the first
+match, ``aibojax.match.replay``). On the MJX path a whole round robin of at most
+``eval.batch_size`` matches (every pairing, each strategy at both ends) is one batch of
+one compiled program, the pairings' strategy params batched; a longer one is played in
+batches of that size by the same program. ``--compare`` then plays the abstract engine
+on the same schedule (same matches, seeds and half length) and prints both standings
+side by side with whether the rankings agree (``tournament.compare_rankings``: rank
+correlation, non-overlapping intervals), in ``results.json`` under ``abstract`` and
+``comparison`` and drawn in ``ranking_comparison.png``.
 
 Both engines also print how many matches would separate each pairing and rank the
 strategies at the measured effects (``tournament.power_analysis``; in ``results.json``
@@ -26,6 +36,7 @@ match for the AIBO Controller's replay: ``aibojax.controller.recording``), ``tsd
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import sys
 import time
@@ -35,7 +46,7 @@ import jax
 import numpy as np
 
 from aibojax.cli import JobSpec, run_job
-from aibojax.config import config_to_dict, dump_config
+from aibojax.config import ConfigError, config_to_dict, dump_config
 from aibojax.controller.recording import save_abstract_trace
 from aibojax.io.common import atomic_write_text, write_json_document
 from aibojax.io.strategy_db import export_tsd
@@ -101,13 +112,16 @@ def _add_arguments(parser) -> None:
     parser.add_argument("--engine", choices=("abstract", "physics"), default="abstract",
                         help="match engine (default abstract)")
     parser.add_argument("--per-side", type=int, default=2, help="physics: robots a team (1-4)")
-    parser.add_argument("--half-seconds", type=float, default=5.0,
-                        help="physics: s per half")
+    parser.add_argument("--half-seconds", type=float, default=None,
+                        help="physics: s per half (default: match.half_duration)")
     parser.add_argument("--path", choices=physics_match.PATHS, default=None,
                         help="physics: C MuJoCo on CPU threads, or MJX (one jitted program "
                         "per batch; for GPUs). Default: mjx on a GPU, else mujoco")
     parser.add_argument("--localization", default="plpdl",
                         help="physics: the robots' localizer (PhysicsMatchConfig.localization)")
+    parser.add_argument("--compare", action="store_true",
+                        help="physics: also play the abstract engine on the same schedule and "
+                        "compare the rankings")
 
 
 SPEC = JobSpec(name="strategies", description=__doc__, config=MatchJobConfig,
@@ -191,17 +205,24 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
     """The round robin in full physics (see the module docstring)."""
     ev = cfg.eval
     path = args.path or ("mjx" if jax.default_backend() == "gpu" else "mujoco")
-    match = physics_match.PhysicsMatch(physics_match.PhysicsMatchConfig(
-        per_side=args.per_side, half_seconds=args.half_seconds, localization=args.localization,
-        physics=physics_match.PATH_SETTINGS[path]))
+    half = cfg.match.half_duration if args.half_seconds is None else args.half_seconds
+    try:
+        match_cfg = physics_match.PhysicsMatchConfig(
+            per_side=args.per_side, half_seconds=half, localization=args.localization,
+            physics=physics_match.PATH_SETTINGS[path])
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    match = physics_match.PhysicsMatch(match_cfg)
     sched = tournament.round_robin(ev.strategies, ev.matches_per_pairing, ev.seed)
     params = tournament.schedule_params(match, sched)
+    batch = min(ev.batch_size, len(sched.pairing))
     print(f"{len(sched.pairing)} physics matches {args.per_side}v{args.per_side} of "
-          f"2 x {args.half_seconds} s ({jax.default_backend()}, path {path}, "
-          f"{match.cfg.physics}), batches of {ev.batch_size}")
+          f"2 x {half} s ({jax.default_backend()}, path {path}, {match.cfg.physics}), "
+          f"{-(-len(sched.pairing) // batch)} batch(es) of {batch} (one program)")
     t0 = time.perf_counter()
     books, rec = physics_match.play_batches(match, params, jax.random.key(ev.seed),
-                                            ev.batch_size, progress,
+                                            batch, progress,
                                             replay_every=replay_file.REPLAY_EVERY, path=path)
     wall = time.perf_counter() - t0
     summary = tournament.summarize(sched, books)
@@ -209,6 +230,13 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
     table = results_table(summary) + "\n" + power_table(power)
     print(table)
     match_render.round_robin_bars(summary, out / "round_robin.png")
+    compared = {}
+    if args.compare:
+        compared = compare_abstract(cfg, sched, half, summary, out, progress)
+        if args.per_side != 4:
+            print(f"note: physics played {args.per_side}v{args.per_side}, the abstract engine "
+                  "4v4")
+        table += "\n" + compared.pop("table")
     replay_file.save(out / "replay.npz", jax.tree.map(lambda x: x[0], rec), match.team,
                      meta={"strategies": [sched.strategies[i] for i in
                                           sched.pairings[sched.pairing[0]]],
@@ -218,11 +246,12 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "backend": jax.default_backend(), "device": str(jax.devices()[0]),
         "wall_seconds": wall, "num_matches": int(len(sched.pairing)),
-        "per_side": args.per_side, "half_seconds": args.half_seconds, "path": path,
+        "per_side": args.per_side, "half_seconds": half, "path": path,
         "physics": match.cfg.physics, "localization": args.localization,
         "config": config_to_dict(cfg), "summary": summary, "power": power,
-        "totals": {"outs_per_match": float(np.mean(books.outs))},
-        "replay": {"file": "replay.npz"},
+        "totals": {"outs_per_match": float(np.mean(books.outs)),
+                   "goals_per_match": float(np.mean(books.score.sum(axis=1)))},
+        "replay": {"file": "replay.npz"}, **compared,
     }
     write_json_document(out / "results.json", doc)
     atomic_write_text(out / "results.md", f"# Round robin in physics ({len(sched.pairing)} "
@@ -230,6 +259,56 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
                       f"{wall:.0f} s)\n\n" + table)
     print(f"wrote {out}/ in {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def compare_abstract(cfg: MatchJobConfig, sched: tournament.Schedule, half: float,
+                     physics_summary: dict, out: Path, progress: bool) -> dict:
+    """The abstract engine on ``sched`` with halves of ``half`` s, its standings next to
+    the physics ones (printed, drawn in ``ranking_comparison.png``). Returns {"abstract":
+    its summary, power and wall time, "comparison": ``tournament.compare_rankings``,
+    "table": markdown of both}."""
+    sim = MatchSimulator(dataclasses.replace(cfg.match, half_duration=half))
+    t0 = time.perf_counter()
+    stats, _ = tournament.play_batches(sim, tournament.schedule_params(sim, sched),
+                                       jax.random.key(cfg.eval.seed), cfg.eval.batch_size,
+                                       progress)
+    wall = time.perf_counter() - t0
+    summary = tournament.summarize(sched, stats)
+    comparison = tournament.compare_rankings(physics_summary, summary)
+    table = comparison_table(comparison)
+    print(table)
+    match_render.ranking_comparison(comparison, out / "ranking_comparison.png")
+    return {"abstract": {"summary": summary, "power": tournament.power_analysis(sched, stats),
+                         "wall_seconds": wall,
+                         "goals_per_match": float(np.mean(stats.score.sum(axis=1)))},
+            "comparison": comparison, "table": table}
+
+
+def comparison_table(c: dict) -> str:
+    """Markdown of ``tournament.compare_rankings``: both standings side by side, the
+    pairs, and the verdict."""
+    e1, e2 = c["engines"]
+    per = c["strategies"]
+    lines = [f"| strategy | {e1}: mean goal diff | rank | {e2}: mean goal diff | rank |",
+             "|---|---|---|---|---|"]
+    for name in sorted(per, key=lambda n: per[n][e1]["rank"]):
+        a, b = per[name][e1], per[name][e2]
+        lines.append(f"| {name} | {_fmt_ci(a['mean_goal_diff'], a['mean_goal_diff_ci95'])} | "
+                     f"{a['rank']} | {_fmt_ci(b['mean_goal_diff'], b['mean_goal_diff_ci95'])} "
+                     f"| {b['rank']} |")
+    sign = {1: ">", -1: "<", 0: "="}
+    lines += ["", f"| pair | {e1} | {e2} |", "|---|---|---|"]
+    for p in c["pairs"]:
+        cell = lambda e, p=p: (f"{sign[p[e + '_order']]}"  # noqa: E731
+                               f"{' (separated)' if p[e + '_separated'] else ''}")
+        lines.append(f"| {p['a']} vs {p['b']} | {cell(e1)} | {cell(e2)} |")
+    verdict = ("agree" if c["agree"] else "are consistent (no pair separated in opposite "
+               "orders by both)" if c["consistent"] else "disagree")
+    corr = lambda x: "undefined (all tied)" if x is None else f"{x:+.2f}"  # noqa: E731
+    lines += ["", f"Spearman rank correlation {corr(c['spearman'])}, Kendall tau "
+              f"{corr(c['kendall_tau'])}; same order: {c['same_order']}; the rankings "
+              f"{verdict}."]
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

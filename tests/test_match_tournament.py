@@ -95,3 +95,53 @@ def test_matches_to_rank_gives_non_overlapping_intervals_by_simulation():
     half = lambda x: 1.96 * x.std(axis=1, ddof=1) / np.sqrt(m)  # noqa: E731
     apart = a.mean(axis=1) - half(a) > b.mean(axis=1) + half(b)
     assert abs(apart.mean() - 0.8) < 0.02
+
+
+def _strength_round_robin(strength: dict, n: int, seed: int) -> tuple:
+    """A round robin whose goals are Poisson draws with means set by each strategy's
+    ``strength`` (goals a match scored by the stronger side grow with the gap)."""
+    names = tuple(strength)
+    sched = tournament.round_robin(names, n=n)
+    rng = np.random.default_rng(seed)
+    score = np.zeros((len(sched.pairing), 2), np.int32)
+    for m, (p, a_first) in enumerate(zip(sched.pairing, sched.a_is_team0, strict=True)):
+        ia, ib = sched.pairings[p]
+        sa, sb = strength[names[ia]], strength[names[ib]]
+        ga, gb = rng.poisson(1.0 + max(sa - sb, 0)), rng.poisson(1.0 + max(sb - sa, 0))
+        score[m] = (ga, gb) if a_first else (gb, ga)
+    return sched, tournament.summarize(sched, _stats(score))
+
+
+def test_rankings_of_two_engines_compared_with_scipy_rank_correlations():
+    base = {"fuzzy_tsd": 3.0, "all_attack": 0.0, "all_defence": 2.0, "random": 1.0}
+    _, first = _strength_round_robin(base, 40, 0)
+    _, again = _strength_round_robin(base, 40, 1)  # same strengths, other draws
+    swapped = dict(base, fuzzy_tsd=0.0, all_attack=3.0)
+    _, other = _strength_round_robin(swapped, 40, 2)
+    same = tournament.compare_rankings(first, again)
+    assert same["agree"] and same["consistent"] and same["same_order"]
+    means = lambda s: [s["strategies"][n]["mean_goal_diff"] for n in base]  # noqa: E731
+    for summary, result in ((again, same), (other, tournament.compare_rankings(first, other))):
+        assert result["spearman"] == pytest.approx(
+            stats.spearmanr(means(first), means(summary)).statistic)
+        assert result["kendall_tau"] == pytest.approx(
+            stats.kendalltau(means(first), means(summary)).statistic)
+    diff = tournament.compare_rankings(first, other)
+    # fuzzy_tsd and all_attack swap places, both engines separating them: inconsistent
+    pair = next(p for p in diff["pairs"] if {p["a"], p["b"]} == {"fuzzy_tsd", "all_attack"})
+    assert pair["physics_separated"] and pair["abstract_separated"]
+    assert pair["physics_order"] == -pair["abstract_order"]
+    assert not diff["consistent"] and not diff["agree"] and not diff["same_order"]
+    assert diff["strategies"]["fuzzy_tsd"]["physics"]["rank"] == 1
+    assert diff["strategies"]["fuzzy_tsd"]["abstract"]["rank"] > 1
+    with pytest.raises(ValueError, match="different strategies"):
+        tournament.compare_rankings(first, _strength_round_robin(
+            {"fuzzy_tsd": 1.0, "all_attack": 0.0}, 4, 0)[1])
+
+
+def test_ranking_comparison_plot_is_written(tmp_path):
+    strength = {"fuzzy_tsd": 1.0, "all_attack": 0.0, "all_defence": 0.5}
+    _, a = _strength_round_robin(strength, 8, 0)
+    _, b = _strength_round_robin(strength, 8, 1)
+    match_render.ranking_comparison(tournament.compare_rankings(a, b), tmp_path / "c.png")
+    assert (tmp_path / "c.png").stat().st_size > 10_000

@@ -123,6 +123,40 @@ def round_robin_figure(summary: dict):
     return fig
 
 
+def ranking_comparison(comparison: dict, path) -> None:
+    """``ranking_comparison_figure`` saved as PNG."""
+    _save_figure(ranking_comparison_figure(comparison), path)
+
+
+def ranking_comparison_figure(comparison: dict):
+    """Each strategy's mean goal difference with its 95% interval in two engines
+    (``tournament.compare_rankings``), side by side, strategies in the first engine's
+    order; the title gives the rank correlation and the verdict. Returns the Figure."""
+    engines = comparison["engines"]
+    per = comparison["strategies"]
+    names = sorted(per, key=lambda n: per[n][engines[0]]["rank"])
+    fig, ax = plt.subplots(figsize=(8, 1.8 + 0.5 * len(names)))
+    y = np.arange(len(names))
+    for k, (engine, colour) in enumerate(zip(engines, ("#4c72b0", "#dd8452"), strict=False)):
+        m = np.array([per[n][engine]["mean_goal_diff"] for n in names])
+        ci = np.array([per[n][engine]["mean_goal_diff_ci95"] for n in names])
+        ax.errorbar(m, y + (k - 0.5) * 0.3, xerr=_error_bars(m, ci), fmt="o", capsize=4,
+                    color=colour, label=engine)
+    ax.set_yticks(y, names)
+    ax.invert_yaxis()
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("mean goal difference per match (goals), 95% interval")
+    ax.legend(fontsize=8, loc="lower right")
+    verdict = "agree" if comparison["agree"] else (
+        "consistent" if comparison["consistent"] else "disagree")
+    rho = comparison["spearman"]
+    rho = "undefined" if rho is None else f"{rho:+.2f}"
+    ax.set_title(f"rankings of two engines on one schedule: Spearman {rho}, rankings "
+                 f"{verdict}")
+    fig.tight_layout()
+    return fig
+
+
 def _error_bars(value: np.ndarray, ci: np.ndarray) -> np.ndarray:
     """(2, K) lengths below and above ``value`` (K,) of intervals ``ci`` (K, 2). Clipped at
     0: an interval clipped to [0, 1] (a Wilson bound at a rate of 0 or 1) may end a

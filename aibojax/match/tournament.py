@@ -199,3 +199,79 @@ def power_analysis(sched: Schedule, stats, level: float = 0.95, power: float = 0
         ranks.append({"higher": hi, "lower": lo, "gap": delta, "sd": sd,
                       "matches_per_strategy": matches_to_rank(delta, sd, level, power)})
     return {"level": level, "power": power, "pairings": pairings, "ranking": ranks}
+
+
+def compare_rankings(first: dict, second: dict, engines: tuple[str, str] = ("physics",
+                                                                            "abstract")
+                     ) -> dict:
+    """Two engines' standings on the same schedule (``summarize`` outputs ``first`` and
+    ``second``, the same strategies). Per strategy: each engine's mean goal difference,
+    its 95% interval and its rank (1 = best). Spearman's rank correlation and Kendall's
+    tau of the strategies' means (None when an engine ties them all). Per pair of
+    strategies: each engine's order and whether it separates them (intervals not
+    overlapping). ``consistent``: no pair that
+    both engines separate is in opposite orders; ``same_order``: the same ranking;
+    ``agree``: consistent, and every pair one engine separates the other has in the same
+    order (separated or not)."""
+    names = list(first["strategies"])
+    if sorted(names) != sorted(second["strategies"]):
+        raise ValueError(f"the engines ranked different strategies: {names} and "
+                         f"{list(second['strategies'])}")
+    means = {e: np.array([s["strategies"][n]["mean_goal_diff"] for n in names])
+             for e, s in zip(engines, (first, second), strict=True)}
+    ci = {e: np.array([s["strategies"][n]["mean_goal_diff_ci95"] for n in names])
+          for e, s in zip(engines, (first, second), strict=True)}
+    ranks = {e: sps.rankdata(-m, method="min").astype(int) for e, m in means.items()}
+    per = {n: {e: {"mean_goal_diff": float(means[e][i]),
+                   "mean_goal_diff_ci95": [float(x) for x in ci[e][i]],
+                   "rank": int(ranks[e][i])} for e in engines} for i, n in enumerate(names)}
+    pairs, consistent, agree = [], True, True
+    for i, j in itertools.combinations(range(len(names)), 2):
+        row = {"a": names[i], "b": names[j]}
+        for e in engines:
+            row[f"{e}_order"] = int(np.sign(means[e][i] - means[e][j]))  # +1: a above b
+            row[f"{e}_separated"] = bool(ci[e][i, 0] > ci[e][j, 1] or ci[e][j, 0] > ci[e][i, 1])
+        e1, e2 = engines
+        opposite = row[f"{e1}_order"] * row[f"{e2}_order"] < 0
+        if row[f"{e1}_separated"] and row[f"{e2}_separated"] and opposite:
+            consistent = False
+        if (row[f"{e1}_separated"] or row[f"{e2}_separated"]) and opposite:
+            agree = False
+        pairs.append(row)
+    # None where an engine ties every strategy (no rank correlation exists).
+    constant = any(np.ptp(m) == 0 for m in means.values())
+    rho = None if constant else float(sps.spearmanr(*means.values()).statistic)
+    tau = None if constant else float(sps.kendalltau(*means.values()).statistic)
+    return {"engines": list(engines), "strategies": per, "pairs": pairs, "spearman": rho,
+            "kendall_tau": tau, "consistent": consistent, "agree": agree and consistent,
+            "same_order": bool(np.array_equal(ranks[engines[0]], ranks[engines[1]]))}
+
+
+def switched_off_params(engine, strategy: str, n: int, num_robots: int, seed: int = 0):
+    """``n`` matches of ``strategy`` against a team whose robots are all switched off
+    (``robot_off``), the playing team team 0 in even matches and team 1 in odd ones (so
+    neither kick-off nor end is favoured). ``engine``: a ``MatchSimulator`` or a
+    ``PhysicsMatch`` (anything with ``params(team0, team1, seed=, robot_off=)``) of
+    ``num_robots`` robots, team 0 the first half. Returns (params with leading axis n,
+    playing team (n,) int)."""
+    playing = np.arange(n) % 2
+    side = np.arange(num_robots) // (num_robots // 2)
+    s = named_strategy(strategy)
+    per_match = [engine.params(s, s, seed=seed * 1_000_003 + i, robot_off=side != playing[i])
+                 for i in range(n)]
+    return jax.tree.map(lambda *x: np.stack(x), *per_match), playing
+
+
+def versus_switched_off(score: np.ndarray, playing: np.ndarray) -> dict:
+    """The playing team's record from final scores ``score`` (n, 2) of
+    ``switched_off_params`` matches: wins, draws, losses with Wilson intervals, its mean
+    goal difference with a t interval, and its goals for and against per match (mean
+    with t interval)."""
+    score = np.asarray(score)
+    idx = np.arange(len(score))
+    gf, ga = score[idx, playing], score[idx, 1 - playing]
+    rec = _record(gf - ga)
+    for name, x in (("goals_for", gf), ("goals_against", ga)):
+        mean, lo, hi = mean_interval(x)
+        rec[name], rec[f"{name}_ci95"] = mean, (lo, hi)
+    return rec
