@@ -34,6 +34,9 @@ ROLL_SPEEDS = np.array([0.5, 1.0, 1.5, 2.0])  # m/s
 # Bins of the commanded |turn| fraction for the approach response: straight, gentle,
 # moderate and sharp corrections, and the full turn a robot facing away starts with.
 APPROACH_BINS = np.array([0.0, 0.05, 0.15, 0.3, 0.6, 0.99, 1.0001])
+# The held-command grid kept for reference (full speed): ahead, diagonal, sideways, back.
+HELD_DIRECTIONS = np.array([0.0, np.pi / 4, np.pi / 2, np.pi])
+HELD_TURNS = np.array([0.0, 0.25, 0.5, 1.0])
 
 
 def measure(worlds: int, seed: int, progress: bool = True) -> dict:
@@ -46,7 +49,7 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
     fwd, back, side = (float(np.median(walked[k])) for k in ("forward", "backward", "side"))
     bar.update()
     turn = mc.turn_rate(rng, worlds)
-    combined = mc.walk_while_turning(rng, worlds)
+    held = mc.walk_response(HELD_DIRECTIONS, np.array([1.0]), HELD_TURNS, rng, worlds)[:, 0]
     bar.update()
     rest = mc.walk_from_rest(rng, worlds)
     tau_walk, _ = mc.startup_time(rest["walk"])
@@ -97,8 +100,9 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
                                           strict=True)),
             "walk_speed_samples": {k: v.tolist() for k, v in walked.items()},
             "turn_rate_samples": [float(x) for x in turn],
-            "walk_while_turning": {"turn_command": list(combined),
-                                   "speed_and_yaw_rate": list(combined.values())},
+            "walk_held": {"direction": HELD_DIRECTIONS.tolist(), "speed": 1.0,
+                          "turn": HELD_TURNS.tolist(),
+                          "velocity_vx_vy_yaw_rate": held.tolist()},
             "ball_roll": {"speeds": ROLL_SPEEDS.tolist(), "distances": rolled.tolist(),
                           "decel_each": decel_each.tolist()},
             "getup_success_rate": getup_rate,
@@ -131,8 +135,10 @@ def main(argv=None) -> int:
         print(f"kick {name:8s}: travel {k['travel_mean']:.2f} +- {k['travel_sd']:.2f} m, "
               f"angle {np.degrees(k['angle_mean']):+.0f} +- {np.degrees(k['angle_sd']):.0f} "
               f"deg, launch {k['speed_mean']:.2f} m/s (peak {k['peak_speed_mean']:.2f})")
-    print(f"walking forward while turning (turn command: [m/s, rad/s]): "
-          f"{m['source']['walk_while_turning']}")
+    held = np.asarray(m["source"]["walk_held"]["velocity_vx_vy_yaw_rate"])
+    print("held commands at full speed, forward: " + ", ".join(
+        f"turn {t:.2f}: {np.hypot(*v[:2]):.2f} m/s {v[2]:.2f} rad/s"
+        for t, v in zip(HELD_TURNS, held[0], strict=True)))
     print(f"start-up time constants: walk {w['startup_s']['walk']:.3f} s, turn "
           f"{w['startup_s']['turn']:.3f} s; heading noise {w['heading_noise']:.3f} rad/sqrt(s)")
     a = w["approach"]

@@ -13,8 +13,9 @@ communication cycle. Per tick, for all eight robots at once:
    skill keep executing it); communicate out (``_send``): ``player.tell`` composes the
    broadcast, sent on schedule (every ``send_period`` cycles, staggered), to answer a
    probe, or as a probe;
-4. move (``_move``): robots walk within their speed limits with motion noise; kicks and
-   dribbling move the ball; ball (``_roll_ball``): the ball rolls and bounces
+4. move (``_move``): robots walk within their speed limits (with the calibration, as the
+   physics walk responds to the command, after its start-up lag) with motion noise;
+   kicks and dribbling move the ball; ball (``_roll_ball``): the ball rolls and bounces
    (``aibojax.match.ball``), off the robots too;
 5. referee (``_referee``): goals, an out ball's replacement, kick-offs and half time.
 

@@ -123,26 +123,6 @@ def walk_speeds(rng: np.random.Generator, worlds: int, seconds: float = 3.0) -> 
     return out
 
 
-def walk_while_turning(rng: np.random.Generator, worlds: int, turns=(0.0, 0.5, 1.0),
-                       seconds: float = 2.0) -> dict:
-    """Full forward command with turn commands ``turns``: {turn: [path speed m/s, yaw
-    rate rad/s]} (means over W worlds and the whole trial)."""
-    scene, ctl = setup()
-    frames = int(round(seconds / C.CONTROL_DT))
-    out = {}
-    for turn in turns:
-        qpos = place_robot_behind_ball(scene, rng, worlds, 2.5, 1.5)
-        cmd = idle_command(direction=0.0, speed=1.0, turn=turn)
-        qs, _, _ = run_controller(scene, ctl, initial_states(scene, qpos), lambda f, c=cmd: c,
-                                  frames)
-        robot = qs[:, :, scene.robot_qpos(0)]
-        path = np.linalg.norm(np.diff(robot[:, :, :2], axis=1), axis=-1).sum(1)
-        yaw = yaw_of(robot)
-        out[float(turn)] = [float(path.mean() / seconds),
-                            float(np.mean(yaw[:, -1] - yaw[:, 0]) / seconds)]
-    return out
-
-
 def ball_roll(speeds: np.ndarray, seconds: float = 8.0) -> np.ndarray:
     """(N,) m the ball rolls when set rolling (without slip) at ``speeds`` (N,) m/s along
     +x from (-2.5, -1.5), the robot standing at the origin."""
