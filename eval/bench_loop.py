@@ -115,9 +115,11 @@ def stage_render(world, states):
 
 
 def stage_vision(world, images):
+    """Every percept the tick consumes (returning only some would let XLA drop the rest
+    of the pipeline and bill it to the tick after vision)."""
     cam = jnp.eye(4).at[2, 3].set(0.2)
     return jax.vmap(lambda im: perceive(im, cam, world.agent.tables,
-                                        world.agent.pipeline).ball.found)(images)
+                                        world.agent.pipeline))(images)
 
 
 def stage_agent(world, states, images):

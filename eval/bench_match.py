@@ -149,14 +149,29 @@ def _stage_profile(match, ms, params) -> dict:
     """ms per camera frame of the whole batch in each stage of ``PhysicsMatch.step`` run
     alone on the batch's states: the robots' tick (render, vision, localization, belief,
     decision, radio), the motion controller and physics (``closed_loop.advance``), and
-    the referee with its teleports. Each stage is its own program (compiled apart)."""
+    the referee with its teleports; and the tick's parts: sensing (every robot's camera
+    rendered), vision alone, and the robots' ticks on those sensors less vision. Each
+    stage is its own program (compiled apart)."""
+    from aibojax.agent.sensors import camera_in_robot_frame
     from aibojax.match import physics as ph
     from aibojax.sim import closed_loop as loop
+    from aibojax.vision.pipeline import perceive
 
     def referee(m, p):
         ref, ev = match.judge(m.ref, m.loop, p)
         q, v = ph.apply_events(match.world.scene, m.loop.data.qpos, m.loop.data.qvel, ev)
         return ref, loop.refresh_kinematics(match.world, m.loop.data.replace(qpos=q, qvel=v))
+
+    def sensors(m):
+        return loop._sense(match.world, m.loop, m.loop.key, loop.empty_inbox())[0]
+
+    def agents(m, p, s):
+        return jax.vmap(match.world.agent.step)(m.loop.agents, s, match.game(m.ref, p))
+
+    def vision(s):
+        return jax.vmap(lambda im, legs, head, g: perceive(
+            im, camera_in_robot_frame(legs, head, g), match.world.agent.tables,
+            match.world.agent.pipeline))(s.image, s.leg_joints, s.head_joints, s.gravity)
 
     stages = {"tick": lambda m, p: match.tick(m.loop, m.ref, m.comm, p)[:2],
               "motion_physics": lambda m, p: loop.advance(match.world, m.loop),
@@ -166,6 +181,13 @@ def _stage_profile(match, ms, params) -> dict:
         compile_s, run_s, _ = compile_and_time(jax.vmap(fn), ms, params, repeats=2)
         out[f"{name}_ms"] = 1e3 * run_s
         out[f"{name}_compile_s"] = compile_s
+    # The tick's parts: sensing (the render of every robot's camera), vision alone, and
+    # every robot's whole tick on those sensors (vision included; the radio is the rest).
+    _, run_s, sensed = compile_and_time(jax.vmap(lambda m, p: sensors(m)), ms, params)
+    out["sense_render_ms"] = 1e3 * run_s
+    out["vision_ms"] = 1e3 * compile_and_time(jax.vmap(vision), sensed)[1]
+    agent_s = compile_and_time(jax.vmap(agents), ms, params, sensed)[1]
+    out["agent_after_vision_ms"] = max(1e3 * agent_s - out["vision_ms"], 0.0)
     return out
 
 
@@ -190,7 +212,8 @@ def physics_main(args, cfg: MatchConfig) -> int:
                        "abstract_over_physics"])
     if args.profile and args.path == "mjx":
         print("per-stage ms per camera frame of the whole batch (each stage alone):")
-        print_table(rows, ["batch", "tick_ms", "motion_physics_ms", "referee_ms",
+        print_table(rows, ["batch", "tick_ms", "sense_render_ms", "vision_ms",
+                           "agent_after_vision_ms", "motion_physics_ms", "referee_ms",
                            "tick_compile_s", "motion_physics_compile_s"])
     write_report(args.out, "match_physics", rows, physics_path=args.path, per_side=args.per_side,
                  frames_timed=frames, localization=args.localization,
