@@ -6,8 +6,8 @@
    least 6 of the 8 directions (so the horizon, a white wall over green, is no line).
 3. Seeds: the first candidate of each run along 6 columns (20 pixels apart) and 5 rows
    (19 apart) of the half-size image.
-4. Growth, seed by seed (``lax.scan``; pixels taken by one line are not taken again,
-   and a seed already taken grows nothing), over the list of candidate pixels (the
+4. Growth, seed by seed (pixels taken by one line are not taken again, and a seed
+   already taken grows nothing; ``_grow_lines``), over the list of candidate pixels (the
    first ``max_candidates`` in raster order; a frame has a few hundred at most):
    the region starts as the candidates within ``seed_radius`` of the report, then for
    up to ``grow_iters`` rounds (fewer once it stops changing) takes the candidates of
@@ -126,32 +126,107 @@ def _fit(mask, xy):
     return c, jnp.stack([jnp.cos(angle), jnp.sin(angle)]), n
 
 
-def _grow(member, seed_xy, xy, params: LineParams):
-    """Region of one line inside ``member`` grown from ``seed_xy`` (see module doc)."""
-    near_seed = member & (jnp.linalg.norm(xy - seed_xy, axis=-1) <= params.seed_radius)
+def _along(rel, e):
+    """Projection of the points ``rel`` (N, 2) on the unit direction ``e`` (2,), written out
+    rather than a matrix product (which a GPU runs at TF32 precision by default)."""
+    return rel[..., 0] * e[0] + rel[..., 1] * e[1]
 
-    def body(state):
-        region, _, it = state
-        c, e, n = _fit(region, xy)
-        rel = xy - c
-        along = rel @ e
-        perp = jnp.abs(rel[..., 0] * e[1] - rel[..., 1] * e[0])
-        rms = jnp.sqrt(jnp.where(region, perp**2, 0.0).sum() / jnp.maximum(n, 1.0))
-        lo = jnp.where(region, along, jnp.inf).min() - params.step
-        hi = jnp.where(region, along, -jnp.inf).max() + params.step
-        take = member & (perp <= params.tol + 1.5 * rms) & (along >= lo) & (along <= hi)
-        new = jnp.where(n >= 3, take | near_seed, region)
-        return new, jnp.any(new != region), it + 1
 
-    # A round is a function of the region alone: once it stops changing it is final,
-    # so stopping early gives the same region as all ``grow_iters`` rounds.
-    state = (near_seed, jnp.array(True), jnp.int32(0))
-    return jax.lax.while_loop(lambda s: s[1] & (s[2] < params.grow_iters), body, state)[0]
+def _grow_round(region, member, near_seed, xy, params: LineParams):
+    """One growth round (see module doc): the new region, from the current one."""
+    c, e, n = _fit(region, xy)
+    rel = xy - c
+    along = _along(rel, e)
+    perp = jnp.abs(rel[..., 0] * e[1] - rel[..., 1] * e[0])
+    rms = jnp.sqrt(jnp.where(region, perp**2, 0.0).sum() / jnp.maximum(n, 1.0))
+    lo = jnp.where(region, along, jnp.inf).min() - params.step
+    hi = jnp.where(region, along, -jnp.inf).max() + params.step
+    take = member & (perp <= params.tol + 1.5 * rms) & (along >= lo) & (along <= hi)
+    return jnp.where(n >= 3, take | near_seed, region)
+
+
+@struct.dataclass
+class _Growth:
+    """The state of ``_grow_lines``: candidates taken (C,) by finished lines; the line
+    growing now (``growing``): its region, component members and seed disc (C,) bool,
+    its seed slot and rounds so far; ``next``, the first seed slot not yet visited; the
+    outputs per seed slot, ends (S, 2, 2) and pixel counts (S,)."""
+
+    taken: jax.Array
+    region: jax.Array
+    member: jax.Array
+    near_seed: jax.Array
+    growing: jax.Array
+    slot: jax.Array
+    rounds: jax.Array
+    next: jax.Array
+    ends: jax.Array
+    count: jax.Array
+
+
+def _grow_lines(cand: jax.Array, params: LineParams) -> tuple[jax.Array, jax.Array]:
+    """Lines grown from the seeds of the (h, w) bool candidate image (module doc, steps
+    3-4): (ends (S, 2, 2) half-size pixels, pixel counts (S,) int32) per seed slot, zero
+    for a seed that grows nothing.
+
+    Seed by seed, a seed whose candidate an earlier line took is skipped, and each line
+    grows until a round changes nothing or for ``grow_iters`` rounds. One loop runs both
+    levels, a growth round a trip, the next seed taken up in the trip after a line ends:
+    batched, the trips are the most any one frame needs, where a seed loop around a
+    growth loop would run, for every seed, the rounds of that seed's slowest frame."""
+    # Growth works on the list of candidate pixels (raster order), not the whole image.
+    h, w = cand.shape
+    n = h * w
+    idx = jnp.nonzero(cand.reshape(-1), size=params.max_candidates, fill_value=n)[0]
+    present = idx < n
+    safe = jnp.minimum(idx, n - 1)
+    pts = jnp.stack([safe % w + 0.5, safe // w + 0.5], -1).astype(jnp.float32)
+    comp = jnp.where(present, _candidate_components(idx, h, w), -1)
+    seeds = _seeds(cand, params.num_seeds)
+    at = jnp.minimum(jnp.searchsorted(idx, seeds), params.max_candidates - 1)
+    s = seeds.shape[0]
+    slots = jnp.arange(s)
+    seed_ok = (seeds >= 0) & (idx[at] == seeds)
+
+    def pending(g):
+        return seed_ok & ~g.taken[at] & (slots >= g.next)
+
+    def trip(g):
+        waiting = pending(g)
+        begin = ~g.growing & waiting.any()
+        j = jnp.argmax(waiting)
+        k = at[j]
+        member = (comp == comp[k]) & present & ~g.taken
+        near = member & (jnp.linalg.norm(pts - pts[k], axis=-1) <= params.seed_radius)
+        region = jnp.where(begin, near, g.region)
+        member = jnp.where(begin, member, g.member)
+        near = jnp.where(begin, near, g.near_seed)
+        growing = g.growing | begin
+        slot = jnp.where(begin, j, g.slot)
+        rounds = jnp.where(begin, 0, g.rounds) + 1
+        new = _grow_round(region, member, near, pts, params)
+        done = growing & (jnp.all(new == region) | (rounds >= params.grow_iters))
+        ends, count = _segment(new, pts)
+        return _Growth(
+            taken=jnp.where(done, g.taken | new, g.taken), region=new, member=member,
+            near_seed=near, growing=growing & ~done, slot=slot, rounds=rounds,
+            next=jnp.where(begin, j + 1, g.next),
+            ends=g.ends.at[slot].set(jnp.where(done, ends, g.ends[slot])),
+            count=g.count.at[slot].set(jnp.where(done, count.astype(jnp.int32),
+                                                 g.count[slot])))
+
+    c = idx.shape[0]
+    no = jnp.zeros(c, bool)
+    start = _Growth(taken=no, region=no, member=no, near_seed=no, growing=jnp.array(False),
+                    slot=jnp.int32(0), rounds=jnp.int32(0), next=jnp.int32(0),
+                    ends=jnp.zeros((s, 2, 2), jnp.float32), count=jnp.zeros(s, jnp.int32))
+    g = jax.lax.while_loop(lambda g: g.growing | pending(g).any(), trip, start)
+    return g.ends, g.count
 
 
 def _segment(region, xy):
     c, e, n = _fit(region, xy)
-    along = (xy - c) @ e
+    along = _along(xy - c, e)
     lo = jnp.where(region, along, jnp.inf).min()
     hi = jnp.where(region, along, -jnp.inf).max()
     ends = jnp.stack([c + lo * e, c + hi * e])
@@ -247,35 +322,7 @@ def detect_lines(
     intr: camera.Intrinsics = camera.ERS7,
 ) -> LinePercepts:
     """Field lines and their corners in a (H, W) class image seen from ``pose``."""
-    small = reduce_half(classes)
-    h, w = small.shape
-    cand = line_candidates(small, params.reach)
-    # Growth works on the list of candidate pixels (raster order), not the whole image.
-    n = h * w
-    idx = jnp.nonzero(cand.reshape(-1), size=params.max_candidates, fill_value=n)[0]
-    present = idx < n
-    safe = jnp.minimum(idx, n - 1)
-    pts = jnp.stack([safe % w + 0.5, safe // w + 0.5], -1).astype(jnp.float32)
-    comp = jnp.where(present, _candidate_components(idx, h, w), -1)
-    seeds = _seeds(cand, params.num_seeds)
-    at = jnp.minimum(jnp.searchsorted(idx, seeds), params.max_candidates - 1)
-
-    def per_seed(taken, seed_at):
-        seed, k = seed_at
-        ok = (seed >= 0) & (idx[k] == seed) & ~taken[k]
-
-        def grow():
-            member = (comp == comp[k]) & present & ~taken
-            region = _grow(member, pts[k], pts, params)
-            ends, count = _segment(region, pts)
-            return taken | region, (ends, count.astype(jnp.int32))
-
-        # Most seeds lie on a line an earlier seed took: skip their growth (unbatched;
-        # under vmap both branches run, as the unconditional growth did).
-        skip = (taken, (jnp.zeros((2, 2), jnp.float32), jnp.int32(0)))
-        return jax.lax.cond(ok, grow, lambda: skip)
-
-    _, (ends, count) = jax.lax.scan(per_seed, jnp.zeros(idx.shape, bool), (seeds, at))
+    ends, count = _grow_lines(line_candidates(reduce_half(classes), params.reach), params)
     ends, valid = _merge(ends, count >= params.min_pixels, params)
     image_ends = ends * 2.0  # half-size to full-size image coordinates
     ground, g_ok = camera.pixel_to_ground(pose, image_ends, intr)
