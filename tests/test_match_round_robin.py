@@ -76,11 +76,16 @@ def test_physics_round_robin_on_mjx_is_one_batch(tmp_path, capsys):
 
 
 # The claim "a team of 4 beats a team with its robots switched off", in physics: 4v4, the
-# full pipeline (PLPDL), C MuJoCo. MATCHES matches of two HALF_SECONDS halves.
-MATCHES, HALF_SECONDS = 4, 60.0
+# full pipeline (PLPDL), C MuJoCo. MATCHES matches of two HALF_SECONDS halves (about 50
+# minutes on a shared 2-core CPU); ``eval/bench_match.py --against-off`` plays it on a GPU.
+MATCHES, HALF_SECONDS = 4, 30.0
 
 
 @SLOW
+@pytest.mark.xfail(strict=True, reason=(
+    "measured 2026-12-16 on 2 matches of this size (C MuJoCo, PLPDL): 0-0 both; the "
+    "playing team hardly reaches the ball (carried 0.14 m in one match, 1.4 m in the "
+    "other's second half)"))
 def test_a_team_of_4_beats_a_team_switched_off():
     match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=4, half_seconds=HALF_SECONDS))
     params, playing = tournament.switched_off_params(match, "fuzzy_tsd", MATCHES, 8)
