@@ -29,8 +29,8 @@ program on ``--path`` (``tournament.switched_off_params``), and reports the play
 team's goals for and against per match and its wins, draws and losses with 95%
 intervals (``tournament.versus_switched_off``), with the wall time. On a CPU only tiny
 sizes are affordable: a 4v4 match took about 0.24 s of wall time a camera frame on a
-shared 2-core CPU with oracle localization (more with PLPDL), so one 60 s half (1,875
-frames) is minutes per match.
+shared 2-core CPU with oracle localization (about 0.4 s with PLPDL), so one 60 s half
+(1,875 frames) is minutes per match.
 
 Each batch is one jitted ``vmap`` of ``MatchSimulator.play`` (one ``lax.scan`` over the
 ticks), sharded over every device (``aibojax.distributed``). Compile time is measured

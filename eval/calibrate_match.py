@@ -5,8 +5,10 @@
 Walk limits are the speeds the motion controller reaches at full command along each axis
 with the walk table (``assets/walk_table.json``); the table's own best per-axis speeds
 (``match.robots.walk_limits``) are kept in ``source`` for comparison. The turn rate,
-kicks, get-up times, ball deceleration and the time-to-ball reference are measured here
-through the motion controller and C MuJoCo (``aibojax.match.calibrate``). A kick's
+the walk's start-up from standing, its heading noise and its response to the match
+players' approach (speed and yaw rate by commanded turn), kicks, get-up times, ball
+deceleration and the time-to-ball reference are measured here through the motion
+controller and C MuJoCo (``aibojax.match.calibrate``). A kick's
 launch speed in the table is the speed that rolls the abstract ball (constant
 deceleration) as far as the physics ball went, v = sqrt(2 a d) per trial, so that the
 abstract engine reproduces the distance; the peak speed the physics ball reached is

@@ -145,3 +145,27 @@ def test_ranking_comparison_plot_is_written(tmp_path):
     _, b = _strength_round_robin(strength, 8, 1)
     match_render.ranking_comparison(tournament.compare_rankings(a, b), tmp_path / "c.png")
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+class _Recorder:
+    """Stands in for an engine: ``params`` returns its arguments."""
+
+    def params(self, team0, team1, seed, robot_off):
+        return {"seed": np.asarray(seed), "robot_off": np.asarray(robot_off)}
+
+
+def test_switched_off_schedule_alternates_ends_and_scores_from_the_playing_side():
+    params, playing = tournament.switched_off_params(_Recorder(), "fuzzy_tsd", 4, 8, seed=2)
+    np.testing.assert_array_equal(playing, [0, 1, 0, 1])
+    off = params["robot_off"]
+    np.testing.assert_array_equal(off[0], [False] * 4 + [True] * 4)  # team 1 off
+    np.testing.assert_array_equal(off[1], [True] * 4 + [False] * 4)
+    assert len(set(params["seed"].tolist())) == 4
+    score = np.array([[2, 0], [0, 1], [0, 0], [1, 3]])
+    rec = tournament.versus_switched_off(score, playing)
+    gf, ga = np.array([2, 1, 0, 3]), np.array([0, 0, 0, 1])
+    assert (rec["wins"], rec["draws"], rec["losses"]) == (3, 1, 0)
+    assert rec["goals_for"] == gf.mean() and rec["goals_against"] == ga.mean()
+    half = stats.t.ppf(0.975, 3) * (gf - ga).std(ddof=1) / 2
+    np.testing.assert_allclose(rec["mean_goal_diff_ci95"],
+                               ((gf - ga).mean() - half, (gf - ga).mean() + half))
