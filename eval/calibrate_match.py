@@ -5,8 +5,10 @@
 Walk limits are the speeds the motion controller reaches at full command along each axis
 with the walk table (``assets/walk_table.json``); the table's own best per-axis speeds
 (``match.robots.walk_limits``) are kept in ``source`` for comparison. The turn rate,
-kicks, get-up times, ball deceleration and the time-to-ball reference are measured here
-through the motion controller and C MuJoCo (``aibojax.match.calibrate``). A kick's
+the walk's start-up from standing, its heading noise and its response to the match
+players' approach (speed and yaw rate by commanded turn), kicks, get-up times, ball
+deceleration and the time-to-ball reference are measured here through the motion
+controller and C MuJoCo (``aibojax.match.calibrate``). A kick's
 launch speed in the table is the speed that rolls the abstract ball (constant
 deceleration) as far as the physics ball went, v = sqrt(2 a d) per trial, so that the
 abstract engine reproduces the distance; the peak speed the physics ball reached is
@@ -31,19 +33,33 @@ from aibojax.motion import skills as sk
 from aibojax.motion.omni import DEFAULT_WALK_TABLE
 
 ROLL_SPEEDS = np.array([0.5, 1.0, 1.5, 2.0])  # m/s
+# Bins of the commanded |turn| fraction for the approach response: straight, gentle,
+# moderate and sharp corrections, and the full turn a robot facing away starts with.
+APPROACH_BINS = np.array([0.0, 0.05, 0.15, 0.3, 0.6, 0.99, 1.0001])
+# The held-command grid kept for reference (full speed): ahead, diagonal, sideways, back.
+HELD_DIRECTIONS = np.array([0.0, np.pi / 4, np.pi / 2, np.pi])
+HELD_TURNS = np.array([0.0, 0.25, 0.5, 1.0])
 
 
 def measure(worlds: int, seed: int, progress: bool = True) -> dict:
     """Every measurement of the table; keys as ``calibration.save`` takes them."""
     rng = np.random.default_rng(seed)
-    bar = tqdm(total=4 + len(sk.KICK_NAMES) + len(cal.FALL_POSES), desc="calibration",
+    bar = tqdm(total=6 + len(sk.KICK_NAMES) + len(cal.FALL_POSES), desc="calibration",
                disable=not progress)
     table_limits = rb.walk_limits(RobotConfig(walk_table=str(DEFAULT_WALK_TABLE)))[:3]
     walked = mc.walk_speeds(rng, worlds)
     fwd, back, side = (float(np.median(walked[k])) for k in ("forward", "backward", "side"))
     bar.update()
     turn = mc.turn_rate(rng, worlds)
-    combined = mc.walk_while_turning(rng, worlds)
+    held = mc.walk_response(HELD_DIRECTIONS, np.array([1.0]), HELD_TURNS, rng, worlds)[:, 0]
+    bar.update()
+    rest = mc.walk_from_rest(rng, worlds)
+    tau_walk, _ = mc.startup_time(rest["walk"])
+    tau_turn, _ = mc.startup_time(rest["turn"])
+    heading = mc.heading_diffusion(rest["yaw"])
+    bar.update()
+    limits = (fwd, back, side, float(np.median(turn)))
+    approach = mc.approach_gain(rng, worlds, limits, APPROACH_BINS)
     bar.update()
     rolled = mc.ball_roll(ROLL_SPEEDS)
     decel_each = ROLL_SPEEDS ** 2 / (2 * rolled)
@@ -72,7 +88,9 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
     bar.close()
     return {
         "walk": {"forward_speed": fwd, "backward_speed": back, "side_speed": side,
-                 "turn_rate": float(np.median(turn)), "shared_turn_budget": True},
+                 "turn_rate": float(np.median(turn)), "shared_turn_budget": True,
+                 "startup_s": {"walk": tau_walk, "turn": tau_turn}, "heading_noise": heading,
+                 "approach": {k: approach[k] for k in ("turn", "speed", "yaw")}},
         "ball_decel": decel, "kicks": kicks, "getup_s": getup,
         "time_to_ball": ttb[np.isfinite(ttb)],
         "source": {
@@ -84,11 +102,17 @@ def measure(worlds: int, seed: int, progress: bool = True) -> dict:
                                           strict=True)),
             "walk_speed_samples": {k: v.tolist() for k, v in walked.items()},
             "turn_rate_samples": [float(x) for x in turn],
-            "walk_while_turning": {"turn_command": list(combined),
-                                   "speed_and_yaw_rate": list(combined.values())},
+            "walk_held": {"direction": HELD_DIRECTIONS.tolist(), "speed": 1.0,
+                          "turn": HELD_TURNS.tolist(),
+                          "velocity_vx_vy_yaw_rate": held.tolist()},
             "ball_roll": {"speeds": ROLL_SPEEDS.tolist(), "distances": rolled.tolist(),
                           "decel_each": decel_each.tolist()},
             "getup_success_rate": getup_rate,
+            "approach_bins": APPROACH_BINS.tolist(),
+            "approach_samples": approach["samples"],
+            "walk_from_rest_first_half_second": {
+                "walk_m_per_s": float(rest["walk"].mean(0)[62] / 0.5),
+                "turn_rad_per_s": float(rest["turn"].mean(0)[62] / 0.5)},
             "time_to_ball_not_reached": int((~np.isfinite(ttb)).sum()),
         },
     }
@@ -113,8 +137,16 @@ def main(argv=None) -> int:
         print(f"kick {name:8s}: travel {k['travel_mean']:.2f} +- {k['travel_sd']:.2f} m, "
               f"angle {np.degrees(k['angle_mean']):+.0f} +- {np.degrees(k['angle_sd']):.0f} "
               f"deg, launch {k['speed_mean']:.2f} m/s (peak {k['peak_speed_mean']:.2f})")
-    print(f"walking forward while turning (turn command: [m/s, rad/s]): "
-          f"{m['source']['walk_while_turning']}")
+    held = np.asarray(m["source"]["walk_held"]["velocity_vx_vy_yaw_rate"])
+    print("held commands at full speed, forward: " + ", ".join(
+        f"turn {t:.2f}: {np.hypot(*v[:2]):.2f} m/s {v[2]:.2f} rad/s"
+        for t, v in zip(HELD_TURNS, held[0], strict=True)))
+    print(f"start-up time constants: walk {w['startup_s']['walk']:.3f} s, turn "
+          f"{w['startup_s']['turn']:.3f} s; heading noise {w['heading_noise']:.3f} rad/sqrt(s)")
+    a = w["approach"]
+    print("approach (|turn|: speed gain, yaw gain): " + ", ".join(
+        f"{t:.2f}: {v:.2f}, {y:.2f}" for t, v, y in zip(a["turn"], a["speed"], a["yaw"],
+                                                       strict=True)))
     print(f"get-up median s: {m['getup_s']} (success {m['source']['getup_success_rate']})")
     t = m["time_to_ball"]
     print(f"time to ball: median {np.median(t):.2f} s over {len(t)} reached, "
