@@ -330,12 +330,12 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
     xs, ys, keep: (K,) candidate points sorted by x and a mask of the usable ones.
     The area of the triangle a point makes with its two neighbours is exactly the L1
     change its removal makes. A round removes, at once, small interior points no two of
-    which are neighbours (so their areas add up): every other one of each run of small
-    points, by rank among the kept points. Small is below ``threshold`` in
-    ``THRESHOLD_ROUNDS`` rounds, then, while over ``capacity``, below the threshold or
-    among the smallest that must go in ``CAP_ROUNDS`` more. Points still over capacity
-    after that go by smallest area in one last round. End points are never removed; the
-    count never grows.
+    which are neighbours (so their areas add up). In ``THRESHOLD_ROUNDS`` rounds these
+    are the local minima of (area, index) below ``threshold``; then, while over
+    ``capacity``, in ``CAP_ROUNDS`` more, every other one (by rank among the kept
+    points) of each run of points below the threshold or among the smallest that must
+    go. Points still over capacity after that go by smallest area in one last round.
+    End points are never removed; the count never grows.
     The rounds are unrolled and every trip count is fixed, so under vmap no robot waits
     for another and a GPU runs each round as a few fused kernels, with no loop.
     Returns a normalized PWL of the given capacity.
