@@ -202,7 +202,7 @@ def main_cluster(d: PWL, frac: float = 0.1):
     return mass, mu, jnp.sqrt(var)
 
 
-THRESHOLD_ROUNDS = 4  # rounds of removal below the area threshold
+THRESHOLD_ROUNDS = 3  # rounds of removal below the area threshold
 CAP_ROUNDS = 3  # rounds of removal of the smallest areas while over capacity
 CUT_WAYS = 4  # levels tested at once by a step of the CPU's search for the cap's cut
 CUT_STEPS = 6  # steps of that search: CUT_WAYS**CUT_STEPS = 4096 levels
@@ -283,13 +283,6 @@ def _prune_front(xs: jax.Array, ys: jax.Array, count: jax.Array, capacity: int,
         interior = mask & (idx > 0) & (idx < final)
         return jnp.where(interior, jnp.log(jnp.maximum(a, 1e-30)), jnp.inf)
 
-    def local_minimum(la, prev, nxt):
-        """Whether each point's log area is a local minimum of (area, index)."""
-        la_prev, la_next = la[prev], la[nxt]
-        below_prev = (la < la_prev) | ((la == la_prev) & (idx < prev)) | (prev == idx)
-        below_next = (la < la_next) | ((la == la_next) & (idx < nxt)) | (nxt == idx)
-        return below_prev & below_next
-
     def independent(small, mask, prev, nxt, parity):
         """The ``small`` points of one rank parity among the kept ones, and those whose
         kept neighbours are not small: no two are neighbours, and in a run of small
@@ -307,12 +300,10 @@ def _prune_front(xs: jax.Array, ys: jax.Array, count: jax.Array, capacity: int,
             # the last round enforces the cap alone, on every point at or below the cut
             mask = mask & ~(jnp.isfinite(la) & (la <= _cap_cut(la, capacity)))
             break
-        small = (la < log_threshold) & jnp.isfinite(la)
-        if i < THRESHOLD_ROUNDS:
-            drop = small & local_minimum(la, prev, nxt)
-        else:
-            small = small | (jnp.isfinite(la) & (la <= _cap_cut(la, capacity)))
-            drop = independent(small, mask, prev, nxt, i % 2)
+        small = la < log_threshold
+        if i >= THRESHOLD_ROUNDS:
+            small = small | (la <= _cap_cut(la, capacity))
+        drop = independent(small & jnp.isfinite(la), mask, prev, nxt, i % 2)
         mask = mask & ~drop
         # a link to a dropped point takes that point's link (one gather each way)
         moved_prev = jnp.where(drop, prev, -1)[prev]
@@ -330,12 +321,12 @@ def prune(xs: jax.Array, ys: jax.Array, keep: jax.Array, capacity: int,
     xs, ys, keep: (K,) candidate points sorted by x and a mask of the usable ones.
     The area of the triangle a point makes with its two neighbours is exactly the L1
     change its removal makes. A round removes, at once, small interior points no two of
-    which are neighbours (so their areas add up). In ``THRESHOLD_ROUNDS`` rounds these
-    are the local minima of (area, index) below ``threshold``; then, while over
-    ``capacity``, in ``CAP_ROUNDS`` more, every other one (by rank among the kept
-    points) of each run of points below the threshold or among the smallest that must
-    go. Points still over capacity after that go by smallest area in one last round.
-    End points are never removed; the count never grows.
+    which are neighbours (so their areas add up): every other one of each run of small
+    points, by rank among the kept points. Small is below ``threshold`` in
+    ``THRESHOLD_ROUNDS`` rounds, then, while over ``capacity``, below the threshold or
+    among the smallest that must go in ``CAP_ROUNDS`` more. Points still over capacity
+    after that go by smallest area in one last round. End points are never removed; the
+    count never grows.
     The rounds are unrolled and every trip count is fixed, so under vmap no robot waits
     for another and a GPU runs each round as a few fused kernels, with no loop.
     Returns a normalized PWL of the given capacity.
