@@ -7,6 +7,7 @@ import datetime
 import json
 import os
 import platform
+import re
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -36,15 +37,93 @@ def compile_and_time(fn: Callable, *args, repeats: int = 2) -> tuple[float, floa
     Returns (compile seconds, best run seconds, last output). Compile is kept apart so
     the run figure is the steady state.
     """
+    compiled, compile_s = compile_aot(fn, *args)
+    best_s, out = time_compiled(compiled, *args, repeats=repeats)
+    return compile_s, best_s, out
+
+
+def compile_aot(fn: Callable, *args) -> tuple[Any, float]:
+    """(``jax.jit(fn)`` compiled ahead of time for ``args``, compile seconds)."""
     t0 = time.perf_counter()
     compiled = jax.jit(fn).lower(*args).compile()
-    compile_s = time.perf_counter() - t0
+    return compiled, time.perf_counter() - t0
+
+
+def time_compiled(compiled: Callable, *args, repeats: int = 2) -> tuple[float, Any]:
+    """(best seconds of ``repeats`` runs of a compiled call, last output)."""
     best, out = float("inf"), None
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = jax.block_until_ready(compiled(*args))
         best = min(best, time.perf_counter() - t0)
-    return compile_s, best, out
+    return best, out
+
+
+# Instructions that move no data: no kernel of their own on any backend.
+_FREE_OPS = frozenset({"parameter", "constant", "get-tuple-element", "tuple", "bitcast"})
+_COUNTED_OPS = ("fusion", "while", "sort", "gather", "scatter", "dynamic-slice",
+                "dynamic-update-slice", "custom-call")
+_INSTRUCTION = re.compile(r"^\s+(?:ROOT\s+)?%?[\w.\-]+ = (.*)$")
+_COMPUTATION = re.compile(r"^(ENTRY\s+)?%?([\w.\-]+) .*\{$")
+_LAUNCHED = re.compile(r"(?:body|condition|to_apply|true_computation|false_computation)"
+                       r"=%?([\w.\-]+)|branch_computations=\{([^}]*)\}")
+
+
+def _opcode(rhs: str) -> str:
+    """The opcode of an HLO instruction's right-hand side ``shape opcode(operands)...``."""
+    if rhs.startswith("("):  # a tuple shape: skip to its closing parenthesis
+        depth = 0
+        for k, ch in enumerate(rhs):
+            depth += {"(": 1, ")": -1}.get(ch, 0)
+            if depth == 0:
+                rhs = rhs[k + 1:]
+                break
+    else:
+        rhs = rhs.split(" ", 1)[1]
+    return rhs.strip().split("(", 1)[0]
+
+
+def hlo_op_counts(hlo_text: str) -> dict[str, int]:
+    """Counts in an optimized HLO module (``compiled.as_text()``): ``ops``, the
+    instructions that run as kernels of their own (those of the entry computation and of
+    the loop bodies, conditions, branches and calls it reaches, a fusion counting once;
+    on a GPU each is a launch), and every ``fusion``, ``while``, ``sort``, ``gather``,
+    ``scatter``, ``dynamic-slice``, ``dynamic-update-slice`` and ``custom-call``
+    anywhere, fused ones included."""
+    bodies: dict[str, list[str]] = {}
+    entry, name = None, None
+    for line in hlo_text.splitlines():
+        head = _COMPUTATION.match(line)
+        if head and " = " not in line:
+            name = head.group(2)
+            bodies[name] = []
+            entry = name if head.group(1) else entry
+        elif name is not None and (inst := _INSTRUCTION.match(line)):
+            bodies[name].append(inst.group(1))
+    counts = dict.fromkeys(("ops", *_COUNTED_OPS), 0)
+    for insts in bodies.values():
+        for rhs in insts:
+            op = _opcode(rhs)
+            if op in counts:
+                counts[op] += 1
+    # Walk what the entry launches; reduce and sort comparators are called through
+    # to_apply too, but from inside a kernel: only call, while and conditional recurse.
+    todo, seen = [entry], set()
+    while todo:
+        comp = todo.pop()
+        if comp in seen or comp not in bodies:
+            continue
+        seen.add(comp)
+        for rhs in bodies[comp]:
+            op = _opcode(rhs)
+            if op in _FREE_OPS:
+                continue
+            counts["ops"] += op not in ("call", "while", "conditional")
+            if op in ("call", "while", "conditional"):
+                for single, many in _LAUNCHED.findall(rhs):
+                    todo += [single] if single else [c.strip().lstrip("%")
+                                                     for c in many.split(",")]
+    return counts
 
 
 def print_table(rows: Sequence[dict], columns: Sequence[str]) -> None:

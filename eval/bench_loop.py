@@ -25,10 +25,21 @@ import numpy as np
 from mujoco import mjx
 from mujoco import rollout as mj_rollout
 
-from aibojax.benchmark import compile_and_time, print_table, write_report
+from aibojax.agent.belief_input import belief_input
+from aibojax.agent.sensors import camera_in_robot_frame
+from aibojax.agent.tick import sanitized
+from aibojax.benchmark import (
+    compile_and_time,
+    compile_aot,
+    hlo_op_counts,
+    print_table,
+    time_compiled,
+    write_report,
+)
+from aibojax.localization.from_vision import observations_from_vision
 from aibojax.sim import closed_loop as loop
 from aibojax.sim import scenarios as sc
-from aibojax.sim.robot_sensors import camera_scene
+from aibojax.sim.robot_sensors import camera_scene, proprioception
 from aibojax.types import GameInfo
 from aibojax.vision import render
 from aibojax.vision.pipeline import perceive
@@ -114,10 +125,15 @@ def stage_render(world, states):
     return jax.vmap(one)(states)
 
 
-def stage_vision(world, images):
-    cam = jnp.eye(4).at[2, 3].set(0.2)
-    return jax.vmap(lambda im: perceive(im, cam, world.agent.tables,
-                                        world.agent.pipeline).ball.found)(images)
+def stage_vision(world, states, images):
+    """Vision on each world's frame from its robot's camera pose, as the tick runs it.
+    Every percept is returned: a part of the pipeline whose output went unused (lines,
+    landmarks, obstacles) would be removed by XLA and go untimed."""
+    def one(s, im):
+        legs, head, gravity = proprioception(s.data.qpos, s.data.xmat, world.robots[0])
+        cam = camera_in_robot_frame(legs, head, gravity)
+        return perceive(im, cam, world.agent.tables, world.agent.pipeline)
+    return jax.vmap(one)(states, images)
 
 
 def stage_agent(world, states, images):
@@ -127,6 +143,94 @@ def stage_agent(world, states, images):
         sensors = sensors.replace(image=im[None])
         return jax.vmap(world.agent.step)(s.agents, sensors, _game(s))[1].speed
     return jax.vmap(one)(states, images)
+
+
+def tick_inputs(world, states, images):
+    """Every input of the tick's sub-stages, one robot per world (leading axis B): the
+    sanitized sensors, their flag, the agent states, game infos, this frame's percepts
+    and what each sub-stage hands the next (computed once, jitted)."""
+    agent = world.agent
+
+    def one(s, im):
+        sensors, _ = loop._sense(world, s, s.key, loop.empty_inbox())
+        sensors = jax.tree.map(lambda x: x[0], sensors).replace(image=im)
+        ok, sensors = sanitized(sensors)
+        cam = camera_in_robot_frame(sensors.leg_joints, sensors.head_joints, sensors.gravity)
+        percepts = perceive(sensors.image, cam, agent.tables, agent.pipeline)
+        state = jax.tree.map(lambda x: x[0], s.agents)
+        game = jax.tree.map(lambda x: x[0], _game(s))
+        obs = observations_from_vision(percepts)
+        _, k_move, k_sense = jax.random.split(state.key, 3)
+        _, pose, _ = agent._localize(state.loc, sensors, obs, k_move, k_sense)
+        seen = belief_input(percepts, game.time, pose, jnp.float32(1.0), state.team,
+                            sensors.chin)
+        belief = agent.player.sense(state.belief, seen, sensors.inbox)
+        command = agent.player.decide(state.strategy, belief, game)
+        return dict(state=state, sensors=sensors, ok=ok, game=game, percepts=percepts,
+                    obs=obs, pose=pose, seen=seen, belief=belief, command=command)
+    return jax.jit(jax.vmap(one))(states, images)
+
+
+def tick_stages(world):
+    """The tick after vision and its sub-stages, each ``f(inputs) -> outputs`` on one
+    robot of ``tick_inputs`` (vmap them), in the order ``Agent.after_vision`` runs them,
+    with vision (which comes before it) and the localizer's three calls apart."""
+    agent = world.agent
+
+    def keys(x):
+        return jax.random.split(x["state"].key, 3)[1:]
+
+    def guards(x):
+        ok, sensors = sanitized(x["sensors"])
+        return ok, sensors.replace(image=None)  # the image passes through untouched
+
+    def vision(x):
+        s = x["sensors"]
+        cam = camera_in_robot_frame(s.leg_joints, s.head_joints, s.gravity)
+        return perceive(s.image, cam, agent.tables, agent.pipeline)
+
+    stages = {
+        "vision": vision,
+        "guards": guards,
+        "observations": lambda x: observations_from_vision(x["percepts"]),
+        "localization": lambda x: agent._localize(x["state"].loc, x["sensors"], x["obs"],
+                                                  *keys(x)),
+    }
+    loc = agent.localizer
+    if loc is not None:
+        stages |= {
+            "loc.motion_update": lambda x: loc.motion_update(x["state"].loc,
+                                                           x["sensors"].odometry, keys(x)[0]),
+            "loc.sensor_update": lambda x: loc.sensor_update(x["state"].loc, x["obs"],
+                                                           keys(x)[1]),
+            "loc.estimate": lambda x: loc.estimate(x["state"].loc),
+        }
+    return stages | {
+        "belief_input": lambda x: belief_input(x["percepts"], x["game"].time, x["pose"],
+                                               jnp.float32(1.0), x["state"].team,
+                                               x["sensors"].chin),
+        "sense": lambda x: agent.player.sense(x["state"].belief, x["seen"],
+                                              x["sensors"].inbox),
+        "decide": lambda x: agent.player.decide(x["state"].strategy, x["belief"], x["game"]),
+        "after_vision": lambda x: agent.after_vision(x["state"], x["sensors"], x["percepts"],
+                                                     x["game"], x["ok"]),
+    }
+
+
+def tick_profile(world, states, images) -> list[dict]:
+    """One row per sub-stage of the tick after vision on the batch: ms per camera frame
+    of the whole batch, compile s, and the optimized program's op counts
+    (``benchmark.hlo_op_counts``; on a GPU an op is a kernel launch)."""
+    inputs = tick_inputs(world, states, images)
+    batch = int(states.time.shape[0])
+    rows = []
+    for name, fn in tick_stages(world).items():
+        compiled, compile_s = compile_aot(jax.vmap(fn), inputs)
+        run_s, _ = time_compiled(compiled, inputs, repeats=3)
+        rows.append({"batch": batch, "stage": name, "ms_per_frame": 1e3 * run_s,
+                     "us_per_robot": 1e6 * run_s / batch, "compile_s": compile_s,
+                     **hlo_op_counts(compiled.as_text())})
+    return rows
 
 
 def stage_motion(world, states):
@@ -141,12 +245,16 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=10, help="camera frames per timed run")
     ap.add_argument("--out", default="out/bench/loop.json")
     ap.add_argument("--physics", default="auto", choices=("auto", "mjx", "mujoco"))
+    ap.add_argument("--tick-profile", action="store_true",
+                    help="only profile the tick after vision, sub-stage by sub-stage")
     args = ap.parse_args(argv)
     physics = args.physics if args.physics != "auto" else (
         "mujoco" if jax.default_backend() == "cpu" else "mjx")
     cfg = sc.ScenarioConfig(name="striker", worlds=8, physics=physics)
     world = sc.make_world(cfg)
     period = sc.frame_period()
+    if args.tick_profile:
+        return tick_main(world, cfg, args)
     rows = []
     for batch in (int(b) for b in args.batches.split(",")):
         states = _states(world, cfg, batch)
@@ -160,7 +268,8 @@ def main(argv=None) -> int:
             t_loop, c_loop = mujoco_loop(world, cfg, batch, args.frames)
             t_phys, c_phys = mujoco_physics_only(world, batch, args.frames), 0.0
         _, t_render, images = compile_and_time(functools.partial(stage_render, world), states)
-        _, t_vision, _ = compile_and_time(functools.partial(stage_vision, world), images)
+        _, t_vision, _ = compile_and_time(functools.partial(stage_vision, world), states,
+                                          images)
         _, t_agent, _ = compile_and_time(functools.partial(stage_agent, world), states, images)
         _, t_motion, _ = compile_and_time(functools.partial(stage_motion, world), states)
         per_frame = {  # seconds per camera frame of the whole batch
@@ -183,6 +292,23 @@ def main(argv=None) -> int:
                        "agent_after_vision_ms_per_frame", "motion_ms_per_frame",
                        "physics_ms_per_frame", "compile_s"])
     write_report(args.out, "loop", rows, frames=args.frames, frame_period_s=period)
+    return 0
+
+
+TICK_COLUMNS = ("batch", "stage", "ms_per_frame", "us_per_robot", "compile_s", "ops", "fusion",
+                "while", "sort", "gather", "scatter")
+
+
+def tick_main(world, cfg, args) -> int:
+    """``--tick-profile``: the sub-stage table at each batch size, written to ``--out``."""
+    rows = []
+    for batch in (int(b) for b in args.batches.split(",")):
+        states = _states(world, cfg, batch)
+        images = jax.jit(functools.partial(stage_render, world))(states)
+        batch_rows = tick_profile(world, states, images)
+        print_table(batch_rows, TICK_COLUMNS)
+        rows += batch_rows
+    write_report(args.out, "loop_tick", rows)
     return 0
 
 

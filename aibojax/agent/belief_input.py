@@ -23,15 +23,18 @@ def _reliability(rel: jax.Array) -> jax.Array:
 
 def opponent_slots(percepts: VisionPercepts, own_team: jax.Array):
     """Robot-frame positions (4, 2) and seen flags (4,) of up to four obstacles of the
-    other team's colour, nearest first (vision cannot tell robots apart)."""
+    other team's colour, nearest first (vision cannot tell robots apart); slots not seen
+    hold zeros."""
     obs = percepts.obstacles
     centre = 0.5 * (obs.left + obs.right)
-    other = obs.valid & (obs.team != own_team)
-    dist = jnp.where(other, jnp.linalg.norm(centre, axis=-1), jnp.inf)
-    order = jnp.argsort(dist)[: wmlib.NUM_OPPONENTS]
-    pad = wmlib.NUM_OPPONENTS - order.shape[0]
-    rel = jnp.pad(centre[order], ((0, pad), (0, 0)))
-    seen = jnp.pad(jnp.isfinite(dist[order]), (0, pad))
+    dist = jnp.linalg.norm(centre, axis=-1)
+    other = obs.valid & (obs.team != own_team) & jnp.isfinite(dist)
+    pad = max(0, wmlib.NUM_OPPONENTS - dist.shape[0])
+    # Nearest first, ties in index order (top-k's order), the others after.
+    score = jnp.pad(jnp.where(other, -dist, -jnp.inf), (0, pad), constant_values=-jnp.inf)
+    order = jax.lax.top_k(score, wmlib.NUM_OPPONENTS)[1]
+    seen = jnp.pad(other, (0, pad))[order]
+    rel = jnp.where(seen[:, None], jnp.pad(centre, ((0, pad), (0, 0)))[order], 0.0)
     return rel, seen
 
 
@@ -43,19 +46,15 @@ def belief_input(percepts: VisionPercepts, time: jax.Array, pose: jax.Array,
     only: vision sees a team colour, not which teammate it is. ``held`` () bool: the
     chin sensor feels the ball; then the ball is at ``HELD_BALL``, seen or not (with
     the head lowered over it, the camera sees the ball only in part, or not at all)."""
-    s = wmlib.NUM_SLOTS
-    rel = jnp.zeros((s, 2), jnp.float32)
-    seen = jnp.zeros((s,), bool)
     lm = percepts.landmarks
     held = jnp.asarray(held, bool)
-    rel = rel.at[wmlib.BALL].set(jnp.where(held, jnp.asarray(HELD_BALL, jnp.float32),
-                                           percepts.ball.position[:2]))
-    seen = seen.at[wmlib.BALL].set(percepts.ball.found | held)
-    rel = rel.at[wmlib.GOALS].set(lm.goals).at[wmlib.BEACONS].set(lm.beacons)
-    seen = seen.at[wmlib.GOALS].set(lm.goals_found).at[wmlib.BEACONS].set(lm.beacons_found)
+    ball = jnp.where(held, jnp.asarray(HELD_BALL, jnp.float32), percepts.ball.position[:2])
     opp_rel, opp_seen = opponent_slots(percepts, own_team)
-    rel = rel.at[wmlib.OPPONENTS].set(opp_rel)
-    seen = seen.at[wmlib.OPPONENTS].set(opp_seen)
+    # The slots in order (ball, goals, beacons, teammates, opponents), built at once.
+    rel = jnp.concatenate([ball[None], lm.goals, lm.beacons,
+                           jnp.zeros((wmlib.NUM_MATES, 2)), opp_rel]).astype(jnp.float32)
+    seen = jnp.concatenate([(percepts.ball.found | held)[None], lm.goals_found,
+                            lm.beacons_found, jnp.zeros(wmlib.NUM_MATES, bool), opp_seen])
     finite = jnp.all(jnp.isfinite(rel), axis=-1)
     seen = seen & finite
     rel = jnp.where(finite[:, None], rel, 0.0)

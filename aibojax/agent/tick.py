@@ -44,7 +44,14 @@ from aibojax.localization import LocalizationParams, make_localizer
 from aibojax.localization.from_vision import observations_from_vision
 from aibojax.localization.observation import empty_percepts
 from aibojax.robot import constants as C
-from aibojax.types import Command, GameInfo, LandmarkObservations, Localizer, Player
+from aibojax.types import (
+    Command,
+    GameInfo,
+    LandmarkObservations,
+    Localizer,
+    Player,
+    VisionPercepts,
+)
 from aibojax.vision.pipeline import DEFAULT_PIPELINE, PipelineParams, VisionTables, perceive
 
 CAMERA_PERIOD = 1.0 / 30.0  # s, the ERS-7 camera's frame period
@@ -140,14 +147,17 @@ class Agent:
     def step(self, state: AgentState, sensors: Sensors,
              game: GameInfo) -> tuple[AgentState, Command]:
         """One camera frame: returns the new state and the command for motion."""
-        cfg = self.config
-        ok = _finite(sensors)
-        sensors = jax.tree.map(lambda a: jnp.where(jnp.isfinite(a), a, 0)
-                               if jnp.issubdtype(a.dtype, jnp.floating) else a, sensors)
-        k_next, k_move, k_sense = jax.random.split(state.key, 3)
-
+        ok, sensors = sanitized(sensors)
         cam = camera_in_robot_frame(sensors.leg_joints, sensors.head_joints, sensors.gravity)
         percepts = perceive(sensors.image, cam, self.tables, self.pipeline)
+        return self.after_vision(state, sensors, percepts, game, ok)
+
+    def after_vision(self, state: AgentState, sensors: Sensors, percepts: VisionPercepts,
+                     game: GameInfo, ok: jax.Array) -> tuple[AgentState, Command]:
+        """The part of ``step`` after vision: ``sensors`` as ``sanitized`` leaves them,
+        ``ok`` () bool its flag, ``percepts`` this frame's vision."""
+        cfg = self.config
+        k_next, k_move, k_sense = jax.random.split(state.key, 3)
         obs = observations_from_vision(percepts)
         loc, pose, spread = self._localize(state.loc, sensors, obs, k_move, k_sense)
         loc = jax.tree.map(lambda new, old: jnp.where(ok, new, old), loc, state.loc)
@@ -202,10 +212,13 @@ class Agent:
         return loc, pose, spread
 
 
-def _finite(sensors: Sensors) -> jax.Array:
-    """() bool: every float the robot sensed is finite (a glitch skips the frame)."""
+def sanitized(sensors: Sensors) -> tuple[jax.Array, Sensors]:
+    """(ok () bool: every float the robot sensed is finite (a glitch skips the frame),
+    the sensors with non-finite floats set to 0)."""
     leaves = [sensors.leg_joints, sensors.head_joints, sensors.gravity, sensors.odometry]
-    return jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
+    ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in leaves]))
+    return ok, jax.tree.map(lambda a: jnp.where(jnp.isfinite(a), a, 0)
+                            if jnp.issubdtype(a.dtype, jnp.floating) else a, sensors)
 
 
 def _requests_sensing(loc: Any) -> jax.Array:

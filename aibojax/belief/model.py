@@ -145,13 +145,21 @@ def _message_candidates(wm: WorldModel, inbox: Inbox, t: jax.Array):
     best = jnp.argmax(ball_now)
     mate_r0 = jnp.where(ok, m.pose_reliability * MESSAGE_BELIEF, 0.0)
 
-    r0 = jnp.zeros(NUM_SLOTS, jnp.float32).at[BALL].set(ball_r0[best]).at[MATES].set(mate_r0)
-    when = jnp.full(NUM_SLOTS, -1e3, jnp.float32)
-    when = when.at[BALL].set(m.ball_time[best]).at[MATES].set(m.sent_time)
-    xy = jnp.zeros((NUM_SLOTS, 2), jnp.float32)
-    xy = xy.at[BALL].set(m.ball_xy[best]).at[MATES].set(m.pose[:, :2])
-    vel = jnp.zeros((NUM_SLOTS, 2), jnp.float32).at[BALL].set(m.ball_vel[best])
+    r0 = _ball_and_mates(ball_r0[best], mate_r0, 0.0)
+    when = _ball_and_mates(m.ball_time[best], m.sent_time, -1e3)
+    xy = _ball_and_mates(m.ball_xy[best], m.pose[:, :2], 0.0)
+    vel = _ball_and_mates(m.ball_vel[best], jnp.zeros((NUM_MATES, 2)), 0.0)
     return decayed(r0, t - when, wm.forget_s), r0, when, xy, vel
+
+
+def _ball_and_mates(ball: jax.Array, mates: jax.Array, rest: float) -> jax.Array:
+    """(NUM_SLOTS, ...) float32: ``ball`` (...) in the ball slot, ``mates`` (3, ...) in
+    the teammate slots, ``rest`` elsewhere (one concatenation, not a scatter per part)."""
+    def fill(start: int, stop: int) -> jax.Array:
+        return jnp.full((stop - start, *ball.shape), rest, jnp.float32)
+
+    parts = [ball[None], fill(BALL + 1, MATES.start), mates, fill(MATES.stop, NUM_SLOTS)]
+    return jnp.concatenate([p.astype(jnp.float32) for p in parts])
 
 
 def integrate(wm: WorldModel, percepts: BeliefInput, inbox: Inbox) -> WorldModel:

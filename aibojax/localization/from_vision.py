@@ -30,7 +30,6 @@ from aibojax.localization.observation import (
     MAX_CORNERS,
     MAX_LANDMARKS,
     MAX_LINES,
-    _compact,
     sanitize_percepts,
 )
 from aibojax.types import LandmarkObservations, LinePercepts, VisionPercepts
@@ -51,63 +50,78 @@ def _line_feet(ends: jax.Array) -> jax.Array:
     return a + t[:, None] * d
 
 
-def corner_orientations(lines: LinePercepts) -> jax.Array:
-    """(P,) robot-frame direction of each line pair's corner: the L's bisector or the
-    T's stem, away from the corner (radians; meaningful where ``corner_valid``)."""
+def _first_slots(valid: jax.Array, n: int, priority: jax.Array | None = None) -> jax.Array:
+    """(n,) int32 indices of the first ``n`` entries of a stable sort that puts the valid
+    entries (of ``valid`` (P,)) first, by descending ``priority`` (P,) int32 >= 0 when
+    given, then the invalid ones, each group in index order.
+
+    One top-k of unique scores (float32, exact below 2^24) instead of a sort of all P
+    entries: on an accelerator one small kernel under vmap."""
+    size = valid.shape[0]
+    later = jnp.arange(size - 1, -1, -1, dtype=jnp.float32)  # earlier index, higher score
+    first = later if priority is None else priority.astype(jnp.float32) * size + later
+    return jax.lax.top_k(jnp.where(valid, first, later - size), n)[1]
+
+
+def _arm(ends: jax.Array, corner: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Unit vector (2,) from a corner (2,) toward the end of the segment ``ends`` (2, 2)
+    farther from it, and the distance () of its nearer end (whether the segment ends at
+    the corner: a T's stem, or passes it)."""
+    d = jnp.linalg.norm(ends - corner, axis=-1)
+    v = ends[jnp.argmax(d)] - corner
+    return v / jnp.maximum(jnp.linalg.norm(v), 1e-9), jnp.min(d)
+
+
+def corner_orientations(lines: LinePercepts, pairs: jax.Array | None = None) -> jax.Array:
+    """Robot-frame direction of line pairs' corners: the L's bisector or the T's stem,
+    away from the corner (radians; meaningful where ``corner_valid``). ``pairs``: indices
+    into the P pairs to orient (default all): (len(pairs),)."""
     i, j = np.triu_indices(lines.valid.shape[0], 1)
-    p = lines.corner
-
-    def arm(ends):
-        # From the corner toward the segment's end farther from it; its nearer end's
-        # distance says whether the segment ends at the corner (the T's stem) or not.
-        d = jnp.linalg.norm(ends - p[:, None], axis=-1)  # (P, 2)
-        far = jnp.take_along_axis(ends, jnp.argmax(d, 1)[:, None, None], 1)[:, 0]
-        v = far - p
-        return v / jnp.maximum(jnp.linalg.norm(v, axis=-1, keepdims=True), 1e-9), d.min(1)
-
-    arm_i, near_i = arm(lines.ground_ends[i])
-    arm_j, near_j = arm(lines.ground_ends[j])
+    pairs = jnp.arange(i.shape[0]) if pairs is None else pairs
+    i, j = jnp.asarray(i)[pairs], jnp.asarray(j)[pairs]
+    p = lines.corner[pairs]
+    arm_i, near_i = jax.vmap(_arm)(lines.ground_ends[i], p)
+    arm_j, near_j = jax.vmap(_arm)(lines.ground_ends[j], p)
     stem = jnp.where((near_i <= near_j)[:, None], arm_i, arm_j)
-    v = jnp.where((lines.corner_kind == 0)[:, None], arm_i + arm_j, stem)
+    v = jnp.where((lines.corner_kind[pairs] == 0)[:, None], arm_i + arm_j, stem)
     return jnp.arctan2(v[:, 1], v[:, 0])
 
 
 def observations_from_vision(percepts: VisionPercepts) -> LandmarkObservations:
-    """``LandmarkObservations`` of one frame's ``VisionPercepts`` (module docstring)."""
+    """``LandmarkObservations`` of one frame's ``VisionPercepts`` (module docstring).
+
+    Only the slots kept are measured: the lines' feet and the corners' orientations of
+    the first ``MAX_LINES`` and ``MAX_CORNERS``, not of every line and line pair."""
     lm = percepts.landmarks
     xy = jnp.concatenate([lm.beacons, lm.posts.reshape(4, 2)])
     valid = jnp.concatenate(
         [lm.beacons_found, (lm.post_visible & lm.goals_found[:, None]).reshape(4)]
     )
-    dist, bearing = _polar(xy)
     kinds = jnp.asarray(np.concatenate([_BEACON_KINDS, _POST_KINDS]))
-    lm_valid, lm_kind, lm_dist, lm_bearing = _compact(valid, MAX_LANDMARKS, kinds, dist, bearing)
+    keep = _first_slots(valid, MAX_LANDMARKS)
+    lm_dist, lm_bearing = _polar(xy[keep])
 
     ln = percepts.lines
     line_ok = ln.valid & ln.ground_ok
-    order = jnp.argsort(jnp.where(line_ok, -ln.count, 1), stable=True)
-    line_dist, line_bearing = _polar(_line_feet(ln.ground_ends[order]))
-    line_valid, line_dist, line_bearing = _compact(
-        line_ok[order], MAX_LINES, line_dist, line_bearing
-    )
+    # Longest (most pixels) first.
+    keep_lines = _first_slots(line_ok, MAX_LINES, ln.count)
+    line_dist, line_bearing = _polar(_line_feet(ln.ground_ends[keep_lines]))
 
-    c_dist, c_bearing = _polar(ln.corner)
-    corner_valid, corner_kind, corner_dist, corner_bearing, corner_orient = _compact(
-        ln.corner_valid, MAX_CORNERS, ln.corner_kind, c_dist, c_bearing, corner_orientations(ln)
-    )
+    keep_corners = _first_slots(ln.corner_valid, MAX_CORNERS)
+    c_dist, c_bearing = _polar(ln.corner[keep_corners])
     return sanitize_percepts(
         LandmarkObservations(
-            lm_kind=lm_kind,
+            lm_kind=kinds[keep],
             lm_dist=lm_dist,
             lm_bearing=lm_bearing,
-            lm_valid=lm_valid,
+            lm_valid=valid[keep],
             line_dist=line_dist,
             line_bearing=line_bearing,
-            line_valid=line_valid,
-            corner_kind=corner_kind,
-            corner_dist=corner_dist,
-            corner_bearing=corner_bearing,
-            corner_orient=corner_orient,
-            corner_valid=corner_valid,
+            line_valid=line_ok[keep_lines],
+            corner_kind=ln.corner_kind[keep_corners],
+            corner_dist=c_dist,
+            corner_bearing=c_bearing,
+            corner_orient=corner_orientations(ln, keep_corners),
+            corner_valid=ln.corner_valid[keep_corners],
         )
     )

@@ -124,7 +124,11 @@ def assign_slots(positions: jax.Array, alive: jax.Array, targets: jax.Array,
     filled = jnp.arange(4)[None, :] < n_alive
     cost = jnp.where(alive[:, None], jnp.where(filled, dist + bias, 1e4),
                      jnp.where(filled, 1e4, 0.0))
-    total = jnp.sum(cost[jnp.arange(4)[None, :], _PERMUTATIONS], axis=1)
+    terms = cost[jnp.arange(4)[None, :], _PERMUTATIONS]  # (24, 4)
+    # Added in player order, not by a reduction whose order the compiler picks: swapping
+    # two teammates believed on one spot is an exact tie up to rounding, broken then the
+    # same way in every program.
+    total = ((terms[:, 0] + terms[:, 1]) + terms[:, 2]) + terms[:, 3]
     return _PERMUTATIONS[jnp.argmin(total)]
 
 
@@ -144,19 +148,14 @@ def team_positions(wm: wmlib.WorldModel, player_index: jax.Array
     """The team as this robot believes it, in team order: (positions (4, 2), alive (4,),
     known (4,) position usable, holding (4,)); own entry from its pose, teammates from
     the world model."""
-    mate_ids = mate_indices(player_index)
-    pos = jnp.zeros((4, 2)).at[mate_ids].set(wm.abs[wmlib.MATES]).at[player_index].set(
-        wm.pose[:2])
-    alive = jnp.ones(4, bool).at[mate_ids].set(~wm.mate_dead)
-    known = jnp.ones(4, bool).at[mate_ids].set(wmlib.usable(wm)[wmlib.MATES])
-    holding = jnp.zeros(4, bool).at[mate_ids].set(wm.mate_holds_ball)
+    k = jnp.arange(4)
+    own = k == player_index
+    mate = jnp.where(k > player_index, k - 1, jnp.minimum(k, 2))  # teammate slot of k
+    pos = jnp.where(own[:, None], wm.pose[:2], wm.abs[wmlib.MATES][mate])
+    alive = own | ~wm.mate_dead[mate]
+    known = own | wmlib.usable(wm)[wmlib.MATES][mate]
+    holding = ~own & wm.mate_holds_ball[mate]
     return pos, alive, known, holding
-
-
-def mate_indices(player_index: jax.Array) -> jax.Array:
-    """(3,) int32 team indices of a player's teammates, in increasing order."""
-    k = jnp.arange(3)
-    return jnp.where(k >= player_index, k + 1, k).astype(jnp.int32)
 
 
 GOALIE_ARC_RADIUS = 0.35  # m from the goal centre, inside the penalty area

@@ -166,8 +166,7 @@ def formation_targets(tsd: tsdlib.TeamStrategyDatabase, level: jax.Array, sit: S
     targets = s * tsdlib.formation_targets(tsd, level, ball_team)
     targets = targets.at[0].set(s * bh.goalie_target(ball_team, half_length, goal_width))
     base_y = tsd.formations[level, :, 1]
-    lanes = jnp.stack([bh.lane_target(ball_team, half_length, jnp.clip(base_y[k], -0.3, 0.3))
-                       for k in range(4)])
+    lanes = bh.lane_target(ball_team, half_length, jnp.clip(base_y, -0.3, 0.3)[:, None])
     is_def = (tsd.slot_roles[level] == tsdlib.DEFENDER) & (jnp.arange(4) > 0)
     return jnp.where(is_def[:, None], s * lanes, targets)
 
