@@ -7,6 +7,21 @@ in the same run.
     python eval/bench_loop.py --out out/bench/loop.json             # CPU sizes, C MuJoCo
     python eval/bench_loop.py --batches 256,1024,4096 --frames 30   # GPU sizes, MJX
 
+    python eval/bench_loop.py --tick-profile --batches 256           # the tick, by sub-stage
+    python eval/bench_loop.py --tick-profile --physics mjx --batches 4096
+
+``--tick-profile`` times each sub-stage of the robot tick alone on the same batch
+(vision, the non-finite guards, the observation adapter, localization and its motion
+update, sensor update and estimate, the belief input, the world model's update, the
+decision, and the whole tick after vision), jitted and vmapped, compile apart, with the
+optimized program's op counts (a GPU launches about one kernel per op).
+
+Vision is timed whole, from each robot's own camera pose: a stage whose outputs go
+unused is removed by XLA, so timing only the ball (as this benchmark once did) leaves
+the landmarks, obstacles and lines out of "vision" and put them into "tick after
+vision" when that was the difference of the whole tick and vision (it is now timed
+apart, ``Agent.after_vision``).
+
 On the CPU the loop runs its C MuJoCo path (``closed_loop.MujocoPhysics``: robot ticks and
 controller jitted over the batch, physics on CPU threads) and the physics-only baseline
 is ``mujoco.rollout`` of the same scene; on an accelerator both are MJX.
@@ -136,15 +151,6 @@ def stage_vision(world, states, images):
     return jax.vmap(one)(states, images)
 
 
-def stage_agent(world, states, images):
-    """The whole robot tick (vision included) on given frames."""
-    def one(s, im):
-        sensors, _ = loop._sense(world, s, s.key, loop.empty_inbox())
-        sensors = sensors.replace(image=im[None])
-        return jax.vmap(world.agent.step)(s.agents, sensors, _game(s))[1].speed
-    return jax.vmap(one)(states, images)
-
-
 def tick_inputs(world, states, images):
     """Every input of the tick's sub-stages, one robot per world (leading axis B): the
     sanitized sensors, their flag, the agent states, game infos, this frame's percepts
@@ -270,11 +276,12 @@ def main(argv=None) -> int:
         _, t_render, images = compile_and_time(functools.partial(stage_render, world), states)
         _, t_vision, _ = compile_and_time(functools.partial(stage_vision, world), states,
                                           images)
-        _, t_agent, _ = compile_and_time(functools.partial(stage_agent, world), states, images)
+        tick = jax.vmap(tick_stages(world)["after_vision"])
+        _, t_tick, _ = compile_and_time(tick, tick_inputs(world, states, images))
         _, t_motion, _ = compile_and_time(functools.partial(stage_motion, world), states)
         per_frame = {  # seconds per camera frame of the whole batch
             "render": t_render, "vision": t_vision,
-            "agent_after_vision": max(t_agent - t_vision, 0.0),
+            "agent_after_vision": t_tick,
             "motion": t_motion * loop.MOTION_FRAMES,
             "physics": t_phys / args.frames,
         }

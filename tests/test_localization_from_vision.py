@@ -165,3 +165,66 @@ def test_adapter_is_nan_safe_and_masks_invalid_slots(observed):
     assert not np.any(np.asarray(out.lm_kind)[np.asarray(out.lm_valid)] < 4)
     for leaf in jax.tree.leaves(out):
         assert np.all(np.isfinite(np.asarray(leaf, np.float64)))
+
+
+def _reference_observations(per):
+    """NumPy reference of the adapter on one frame (finite numbers): the slots of a
+    stable sort (valid first; lines by descending pixel count), each measured."""
+    lm, ln = per.landmarks, per.lines
+    xy = np.concatenate([lm.beacons, lm.posts.reshape(4, 2)])
+    valid = np.concatenate([lm.beacons_found, (lm.post_visible & lm.goals_found[:, None])
+                            .reshape(4)])
+    keep = np.argsort(~valid, kind="stable")[:4]
+    ok = ln.valid & ln.ground_ok
+    keep_lines = np.argsort(np.where(ok, -ln.count, 1), kind="stable")[:3]
+    a = ln.ground_ends[keep_lines, 0].astype(np.float64)
+    d = ln.ground_ends[keep_lines, 1] - a
+    feet = a - (np.sum(a * d, -1) / np.sum(d * d, -1))[:, None] * d
+    pairs = np.argsort(~ln.corner_valid, kind="stable")[:2]
+    i, j = np.triu_indices(ln.valid.shape[0], 1)
+    orient = []
+    for p in pairs:
+        c = ln.corner[p].astype(np.float64)
+        arms = []
+        for ends in (ln.ground_ends[i[p]], ln.ground_ends[j[p]]):
+            dist = np.linalg.norm(ends - c, axis=-1)
+            v = ends[np.argmax(dist)] - c
+            arms.append((v / np.linalg.norm(v), dist.min()))
+        stem = arms[0][0] if arms[0][1] <= arms[1][1] else arms[1][0]
+        v = arms[0][0] + arms[1][0] if ln.corner_kind[p] == 0 else stem
+        orient.append(np.arctan2(v[1], v[0]))
+    kinds = np.array([0, 1, 2, 3, 4, 4, 5, 5])
+    return dict(lm_valid=valid[keep], lm_kind=kinds[keep], lm_dist=np.hypot(*xy[keep].T),
+                line_valid=ok[keep_lines], line_dist=np.hypot(*feet.T),
+                line_bearing=np.arctan2(feet[:, 1], feet[:, 0]),
+                corner_valid=ln.corner_valid[pairs], corner_kind=ln.corner_kind[pairs],
+                corner_dist=np.hypot(*ln.corner[pairs].T), corner_orient=np.array(orient))
+
+
+def test_adapter_keeps_the_slots_of_a_stable_sort(observed):
+    """On random percepts (flags, counts with ties, positions), the adapter's slots and
+    measurements match a NumPy stable sort of every entry and its geometry."""
+    _, _, per, _ = observed
+    one = jax.tree.map(lambda a: np.asarray(a[0]), per)
+    rng = np.random.default_rng(3)
+
+    def rand(a):
+        if a.dtype == bool:
+            return rng.random(a.shape) < 0.4
+        if a.dtype.kind == "i":
+            return rng.integers(0, 5 if a.ndim else 2, a.shape).astype(a.dtype)
+        return rng.uniform(-2.0, 2.0, a.shape).astype(a.dtype)
+
+    frames = [jax.tree.map(rand, one) for _ in range(16)]
+    frames = [f.replace(lines=f.lines.replace(corner_kind=(f.lines.corner_kind % 2)))
+              for f in frames]
+    got = jax.tree.map(np.asarray, jax.jit(jax.vmap(observations_from_vision))(
+        jax.tree.map(lambda *a: jnp.stack(a), *frames)))
+    for b, f in enumerate(frames):
+        ref = _reference_observations(f)
+        for name, want in ref.items():
+            have = getattr(got, name)[b]
+            if want.dtype.kind in "bi":
+                np.testing.assert_array_equal(have, want, err_msg=name)
+            else:
+                np.testing.assert_allclose(have, want, atol=2e-5, err_msg=name)

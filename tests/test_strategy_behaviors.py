@@ -234,3 +234,52 @@ def test_approach_kick_player_kicks_instead_of_grabbing():
     grabber = _decide(pl.named_strategy("all_attack"), _world([1.0, -spot[1], 0.0], spot),
                       _game(index=3))
     assert int(grabber.kick) == bh.NO_KICK and float(grabber.speed) > 0  # walks in to grab
+
+
+def test_team_positions_in_team_order():
+    """Own entry from the pose, teammate k of the world model at the k-th other index."""
+    wm = wmlib.init_world_model()
+    mates = jnp.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    wm = wm.replace(pose=jnp.array([-1.0, -2.0, 0.3]), abs=wm.abs.at[wmlib.MATES].set(mates),
+                    mate_dead=jnp.array([False, True, False]),
+                    mate_holds_ball=jnp.array([True, False, False]),
+                    reliability0=wm.reliability0.at[wmlib.MATES].set(jnp.array([1.0, 0, 1])),
+                    last_update=wm.last_update.at[wmlib.MATES].set(0.0))
+    team = jax.jit(bh.team_positions)
+    for i in range(4):
+        others = [k for k in range(4) if k != i]
+        pos, alive, known, holding = map(np.asarray, team(wm, jnp.int32(i)))
+        want = np.zeros((4, 2))
+        want[others], want[i] = np.asarray(mates), [-1.0, -2.0]
+        np.testing.assert_array_equal(pos, want)
+        np.testing.assert_array_equal(alive[others], [True, False, True])
+        np.testing.assert_array_equal(known[others], [True, False, True])
+        np.testing.assert_array_equal(holding[others], [True, False, False])
+        assert bool(alive[i]) and bool(known[i]) and not bool(holding[i])
+
+
+def test_slot_ties_are_broken_alike_in_every_program():
+    """Teammates believed on one spot, the own pose within 0.1 um of them: the costs tie
+    up to rounding, and the assignment is the same alone, batched, and inside a larger
+    program (where a compiler-ordered sum broke the ties differently), and optimal."""
+    rng = np.random.default_rng(4)
+    pos = np.zeros((64, 4, 2), np.float32)
+    pos[:, 1] = rng.uniform(-1e-7, 1e-7, (64, 2))
+    formation = tsdlib.build_tsd().formations[2]  # the balanced level's slots
+    tgt = np.broadcast_to(np.asarray(formation), (64, 4, 2))
+    alive = np.ones((64, 4), bool)
+    alone = np.stack([np.asarray(jax.jit(bh.assign_slots)(p, a, t))
+                      for p, a, t in zip(pos[:8], alive[:8], tgt[:8], strict=True)])
+    batched = np.asarray(jax.jit(jax.vmap(bh.assign_slots))(pos, alive, tgt))
+
+    def larger(p, a, t):
+        own = jnp.where(jnp.arange(4)[:, None] == 1, p, jnp.zeros((4, 2)) * p)
+        return bh.assign_slots(own, a, t * 1.0)
+
+    np.testing.assert_array_equal(batched[:8], alone)
+    np.testing.assert_array_equal(np.asarray(jax.jit(jax.vmap(larger))(pos, alive, tgt)),
+                                  batched)
+    cost = np.linalg.norm(pos[0][:, None] - tgt[0][None], axis=-1) + np.r_[0, 5, 5, 5][:, None] * (
+        np.arange(4) == 0)
+    r, c = linear_sum_assignment(cost)
+    np.testing.assert_allclose(cost[np.arange(4), alone[0]].sum(), cost[r, c].sum(), rtol=1e-6)
