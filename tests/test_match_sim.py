@@ -147,10 +147,25 @@ def test_dead_link_flagged_at_threshold_plus_one_and_live_links_never(outcome):
     assert int(outcome["final"].stats.dead_link_ticks[0]) == 0
 
 
-def test_dead_goalie_role_is_taken_over(outcome):
-    roles = np.asarray(outcome["final"].pending.role)  # last broadcast roles (B, 8)
-    assert (roles[1, 1:4] == tsdlib.GOALIE).sum() == 1
-    assert (roles[0, :4] == tsdlib.GOALIE).sum() == 1 and roles[0, 0] == tsdlib.GOALIE
+def test_dead_goalie_role_is_taken_over(sim, outcome):
+    # Match 1's broadcast roles tick by tick through the first half (one more program:
+    # the trace holds no roles). From two cycles after the dead link is flagged until
+    # half time, exactly one of the goalie's teammates is the goalie. (After the second
+    # half's kick-off robots 1 and 2 stand mirrored about the centre line and the goalie
+    # slot's costs nearly tie, so the role can flicker between them for a tick.)
+    state = jax.tree.map(lambda x: x[1], outcome["states"])
+    params = jax.tree.map(lambda x: x[1], outcome["params"])
+    step = jax.jit(sim.step)
+    roles = []
+    for _ in range(CFG_HALF_TICKS - 1):
+        state = step(state, params)
+        roles.append(np.asarray(state.pending.role))
+    roles = np.stack(roles)  # (ticks, 8)
+    goalies = (roles[T + 2:, 1:4] == tsdlib.GOALIE).sum(axis=1)
+    np.testing.assert_array_equal(goalies, 1)
+    assert (roles[:, 0] == tsdlib.GOALIE).all()  # the dead robot's last word, never updated
+    final = np.asarray(outcome["final"].pending.role)
+    assert (final[0, :4] == tsdlib.GOALIE).sum() == 1 and final[0, 0] == tsdlib.GOALIE
 
 
 def test_match_is_deterministic_given_its_key(sim, run, outcome):
@@ -168,6 +183,12 @@ def test_matches_in_a_batch_differ_and_play_moves_robots(outcome):
     assert not np.array_equal(poses[0], poses[2])
     moved = np.linalg.norm(poses[0, -1, :, :2] - poses[0, 0, :, :2], axis=-1)
     assert (moved > 0.05).sum() >= 4
-    # A switched-off robot never moves (until the referee places it for the second half).
-    first_half = poses[1, : CFG_HALF_TICKS - 1, 0]
-    np.testing.assert_array_equal(first_half, np.broadcast_to(poses[1, 0, 0], first_half.shape))
+    # A switched-off robot never moves by itself (until the referee places it for the
+    # second half): its heading stays, and its place changes only in a tick where another
+    # robot overlaps it and the two are separated (the teammate taking over its goal).
+    first_half = poses[1, : CFG_HALF_TICKS - 1]
+    np.testing.assert_array_equal(first_half[:, 0, 2], poses[1, 0, 0, 2])
+    moved = np.any(first_half[1:, 0, :2] != first_half[:-1, 0, :2], axis=-1)
+    gap = np.linalg.norm(first_half[1:, 1:, :2] - first_half[1:, :1, :2], axis=-1).min(-1)
+    assert np.all(gap[moved] < 2 * CFG.robot.radius + 1e-3), gap[moved]
+    assert np.abs(first_half[:, 0, :2] - poses[1, 0, 0, :2]).max() < 0.01
