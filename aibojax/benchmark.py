@@ -1,8 +1,10 @@
 """Small shared pieces of the benchmark scripts (``eval/bench_*.py``): what machine ran
-them, timing a compiled call, printing the table and writing the JSON report."""
+them, reading their batch sizes, timing a compiled call, printing the table and writing
+the JSON report."""
 
 from __future__ import annotations
 
+import argparse
 import datetime
 import json
 import os
@@ -16,6 +18,18 @@ from typing import Any
 import jax
 
 from aibojax.io.common import atomic_write_text
+
+
+def batch_sizes(text: str) -> list[int]:
+    """An argparse ``type``: "1,1024,4096" -> [1, 1024, 4096], each at least 1 (a bad
+    list is a one-line usage error naming the text)."""
+    try:
+        sizes = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be comma-separated integers") from None
+    if min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: batch sizes must be >= 1")
+    return sizes
 
 
 def machine() -> dict:
@@ -63,24 +77,32 @@ def time_compiled(compiled: Callable, *args, repeats: int = 2) -> tuple[float, A
 _FREE_OPS = frozenset({"parameter", "constant", "get-tuple-element", "tuple", "bitcast"})
 _COUNTED_OPS = ("fusion", "while", "sort", "gather", "scatter", "dynamic-slice",
                 "dynamic-update-slice", "custom-call")
-_INSTRUCTION = re.compile(r"^\s+(?:ROOT\s+)?%?[\w.\-]+ = (.*)$")
+_INSTRUCTION = re.compile(r"^\s+(?:ROOT\s+)?%?([\w.\-]+) = (.*)$")
 _COMPUTATION = re.compile(r"^(ENTRY\s+)?%?([\w.\-]+) .*\{$")
 _LAUNCHED = re.compile(r"(?:body|condition|to_apply|true_computation|false_computation)"
                        r"=%?([\w.\-]+)|branch_computations=\{([^}]*)\}")
 
 
-def _opcode(rhs: str) -> str:
-    """The opcode of an HLO instruction's right-hand side ``shape opcode(operands)...``."""
+def _after_shape(rhs: str) -> str:
+    """An HLO instruction's right-hand side ``shape opcode(operands)...`` without its
+    shape (an array type, or a tuple type in parentheses)."""
     if rhs.startswith("("):  # a tuple shape: skip to its closing parenthesis
         depth = 0
         for k, ch in enumerate(rhs):
             depth += {"(": 1, ")": -1}.get(ch, 0)
             if depth == 0:
-                rhs = rhs[k + 1:]
-                break
-    else:
-        rhs = rhs.split(" ", 1)[1]
-    return rhs.strip().split("(", 1)[0]
+                return rhs[k + 1:].strip()
+    return rhs.split(" ", 1)[1].strip()
+
+
+def _opcode(rhs: str) -> str:
+    """The opcode of an HLO instruction's right-hand side."""
+    return _after_shape(rhs).split("(", 1)[0]
+
+
+def _operands(rhs: str) -> list[str]:
+    """The instruction names an HLO instruction's right-hand side reads."""
+    return re.findall(r"%([\w.\-]+)", _after_shape(rhs).partition("(")[2].split(")", 1)[0])
 
 
 def hlo_op_counts(hlo_text: str) -> dict[str, int]:
@@ -89,8 +111,10 @@ def hlo_op_counts(hlo_text: str) -> dict[str, int]:
     the loop bodies, conditions, branches and calls it reaches, a fusion counting once;
     on a GPU each is a launch), and every ``fusion``, ``while``, ``sort``, ``gather``,
     ``scatter``, ``dynamic-slice``, ``dynamic-update-slice`` and ``custom-call``
-    anywhere, fused ones included."""
-    bodies: dict[str, list[str]] = {}
+    anywhere, fused ones included; and ``depth``, the longest chain of kernels of the
+    entry computation each waiting on the one before (a loop counting once): what a
+    batch too small to fill the device pays."""
+    bodies: dict[str, list[tuple[str, str]]] = {}
     entry, name = None, None
     for line in hlo_text.splitlines():
         head = _COMPUTATION.match(line)
@@ -99,10 +123,15 @@ def hlo_op_counts(hlo_text: str) -> dict[str, int]:
             bodies[name] = []
             entry = name if head.group(1) else entry
         elif name is not None and (inst := _INSTRUCTION.match(line)):
-            bodies[name].append(inst.group(1))
+            bodies[name].append(inst.groups())
     counts = dict.fromkeys(("ops", *_COUNTED_OPS), 0)
+    chain: dict[str, int] = {}
+    for inst, rhs in bodies.get(entry, []):
+        chain[inst] = (max((chain.get(a, 0) for a in _operands(rhs)), default=0)
+                       + (_opcode(rhs) not in _FREE_OPS))
+    counts["depth"] = max(chain.values(), default=0)
     for insts in bodies.values():
-        for rhs in insts:
+        for _, rhs in insts:
             op = _opcode(rhs)
             if op in counts:
                 counts[op] += 1
@@ -114,7 +143,7 @@ def hlo_op_counts(hlo_text: str) -> dict[str, int]:
         if comp in seen or comp not in bodies:
             continue
         seen.add(comp)
-        for rhs in bodies[comp]:
+        for _, rhs in bodies[comp]:
             op = _opcode(rhs)
             if op in _FREE_OPS:
                 continue

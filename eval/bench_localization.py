@@ -5,8 +5,9 @@ updates from a known pose, so densities and particles look like a tracking run) 
 the same odometry and percepts. Per method it reports compile time apart, then the
 time of one batched motion update and one batched sensor update, per robot, and the
 bytes of belief per robot, all as ratios to MCL with 1000 particles measured in the
-same run, and counts in each update's optimized program (``hlo_counts``: ops, fusions,
-the longest chain of dependent ops, sorts, loops), which say how many kernels a GPU
+same run, and counts in each update's optimized program
+(``aibojax.benchmark.hlo_op_counts``: ops, fusions, the longest chain of dependent
+ops, sorts, loops), which say how many kernels a GPU
 launches one after another. The methods are timed in interleaved rounds (every method
 once a round), so load from other jobs on a shared machine hits them alike; the figure
 is the fastest round (``--stat median`` for the median). Runs unchanged on CPU and GPU
@@ -24,7 +25,6 @@ from __future__ import annotations
 import argparse
 import functools
 import platform
-import re
 import time
 from pathlib import Path
 
@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax import distributed
+from aibojax.benchmark import batch_sizes, hlo_op_counts
 from aibojax.io.common import write_json_document
 from aibojax.localization import LocalizationParams, SensorSim, make_localizer, simulate_percepts
 
@@ -43,53 +44,6 @@ BASELINE = "mcl-1000"
 
 GPU_ROBOTS = (1000, 4096)
 GPU_REPEATS = 20
-
-
-_TRIVIAL_OPS = {"parameter", "constant", "get-tuple-element", "tuple", "bitcast"}
-
-
-def _after_type(text: str) -> str:
-    """The text after an HLO result type: an array type, or a tuple type in parentheses."""
-    if not text.startswith("("):
-        return text.split(" ", 1)[1]
-    level = 0
-    for end, ch in enumerate(text):
-        level += {"(": 1, ")": -1}.get(ch, 0)
-        if level == 0:
-            return text[end + 1:].lstrip()
-    return text
-
-
-def hlo_counts(text: str) -> dict:
-    """Counts in an optimized HLO module (``compiled.as_text()``): the ops of its entry
-    computation that do work (``entry_ops``; on a GPU about its kernel launches),
-    ``fusion``s among them, ``depth`` (the longest chain of such ops, each waiting on
-    the one before: what a latency-bound batch pays), and ``sort``, ``while`` and
-    ``custom-call`` ops anywhere in the module."""
-    entry = None
-    for line in text.splitlines():
-        if line.startswith("ENTRY "):
-            entry = []
-        elif entry is not None and line.startswith("}"):
-            break
-        elif entry is not None:
-            entry.append(line)
-    depth, count, fusions = {}, 0, 0
-    for line in entry or []:
-        m = re.match(r"\s*(?:ROOT )?%([\w.\-]+) = (.*)", line)
-        if not m:
-            continue
-        name, rest = m.groups()
-        rest = _after_type(rest)
-        op, _, args = rest.partition("(")
-        work = op not in _TRIVIAL_OPS
-        operands = re.findall(r"%([\w.\-]+)", args.split(")", 1)[0])
-        depth[name] = max((depth.get(a, 0) for a in operands), default=0) + work
-        count += work
-        fusions += op == "fusion"
-    body = {op: len(re.findall(rf"\s{op}\(", text)) for op in ("sort", "while", "custom-call")}
-    return {"entry_ops": count, "fusions": fusions, "depth": max(depth.values(), default=0),
-            **{k.replace("-", "_"): v for k, v in body.items()}}
 
 
 def _tree_bytes(tree) -> int:
@@ -122,11 +76,11 @@ def prepare_method(spec: str, robots: int, seed: int):
     t0 = time.perf_counter()
     state = jax.block_until_ready(init(keys, poses_sh))
     # compiled once: the calls below find the same executables
-    hlo_motion = hlo_counts(motion.lower(state, odo, keys).compile().as_text())
+    hlo_motion = hlo_op_counts(motion.lower(state, odo, keys).compile().as_text())
     state = jax.block_until_ready(motion(state, odo, keys))
     t_compile_motion = time.perf_counter() - t0
     t0 = time.perf_counter()
-    hlo_sensor = hlo_counts(sensor.lower(state, percepts, keys).compile().as_text())
+    hlo_sensor = hlo_op_counts(sensor.lower(state, percepts, keys).compile().as_text())
     state = jax.block_until_ready(sensor(state, percepts, keys))
     t_compile_sensor = time.perf_counter() - t0
     for _ in range(3):  # warm the beliefs up
@@ -238,21 +192,22 @@ def _print_table(rows, robots: int, device: str, stat: str) -> None:
         print(f"{r['method']:>14} {r['motion_us_per_robot']:10.1f} "
               f"{r['sensor_us_per_robot']:10.1f} {r['update_us_per_robot']:10.1f} {tr:>9} "
               f"{r['belief_bytes_per_robot']:8d} {mr:>9} {r['compile_s']:9.1f}")
-    print("\noptimized HLO of the batched updates (motion / sensor): ops that do work in the "
-          "entry, fusions, depth (longest chain of dependent ops), sort, while, custom-call")
+    print("\noptimized HLO of the batched updates (motion / sensor): ops (kernels), fusions, "
+          "depth (longest chain of dependent kernels), sort, while, custom-call")
     print(f"{'method':>14} {'ops':>9} {'fusions':>9} {'depth':>9} {'sort':>7} {'while':>7} "
           f"{'custom':>7}")
     for r in rows:
         m, s = r["motion_hlo"], r["sensor_hlo"]
-        cells = [f"{m[k]}/{s[k]}" for k in ("entry_ops", "fusions", "depth", "sort", "while",
-                                             "custom_call")]
+        cells = [f"{m[k]}/{s[k]}" for k in ("ops", "fusion", "depth", "sort", "while",
+                                             "custom-call")]
         print(f"{r['method']:>14} " + " ".join(f"{c:>{w}}" for c, w in
                                                 zip(cells, (9, 9, 9, 7, 7, 7), strict=True)))
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--robots", default="100", help="comma-separated batch sizes")
+    ap.add_argument("--robots", type=batch_sizes, default="100",
+                    help="comma-separated batch sizes")
     ap.add_argument("--repeats", type=int, default=5, help="interleaved timing rounds")
     ap.add_argument("--gpu", action="store_true",
                     help=f"GPU sizes: robots {','.join(map(str, GPU_ROBOTS))}, "
@@ -264,13 +219,10 @@ def main(argv=None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="out/bench/localization.json")
     args = ap.parse_args(argv)
-    try:
-        sizes = GPU_ROBOTS if args.gpu else tuple(int(r) for r in args.robots.split(",") if r)
-    except ValueError:
-        ap.error(f"--robots {args.robots!r}: must be comma-separated integers")
+    sizes = GPU_ROBOTS if args.gpu else tuple(args.robots)
     repeats = GPU_REPEATS if args.gpu else args.repeats
-    if not sizes or min(sizes) <= 0 or repeats <= 0:
-        ap.error(f"--robots {args.robots} and --repeats {repeats} must be positive")
+    if repeats <= 0:
+        ap.error(f"--repeats {repeats}: must be positive")
     specs = [s for s in args.methods.split(",") if s]
     device = f"{jax.default_backend()}: {jax.devices()[0].device_kind}"
     checks = [sharding_check(spec, jax.device_count() + 1, args.seed)

@@ -44,6 +44,7 @@ from aibojax.agent.belief_input import belief_input
 from aibojax.agent.sensors import camera_in_robot_frame
 from aibojax.agent.tick import sanitized
 from aibojax.benchmark import (
+    batch_sizes,
     compile_and_time,
     compile_aot,
     hlo_op_counts,
@@ -247,7 +248,8 @@ def stage_motion(world, states):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--batches", default="1,4,16")
+    ap.add_argument("--batches", type=batch_sizes, default="1,4,16",
+                    help="comma-separated batch sizes")
     ap.add_argument("--frames", type=int, default=10, help="camera frames per timed run")
     ap.add_argument("--out", default="out/bench/loop.json")
     ap.add_argument("--physics", default="auto", choices=("auto", "mjx", "mujoco"))
@@ -262,7 +264,7 @@ def main(argv=None) -> int:
     if args.tick_profile:
         return tick_main(world, cfg, args)
     rows = []
-    for batch in (int(b) for b in args.batches.split(",")):
+    for batch in args.batches:
         states = _states(world, cfg, batch)
         sim_s = batch * args.frames * period
         if physics == "mjx":
@@ -309,7 +311,7 @@ TICK_COLUMNS = ("batch", "stage", "ms_per_frame", "us_per_robot", "compile_s", "
 def tick_main(world, cfg, args) -> int:
     """``--tick-profile``: the sub-stage table at each batch size, written to ``--out``."""
     rows = []
-    for batch in (int(b) for b in args.batches.split(",")):
+    for batch in args.batches:
         states = _states(world, cfg, batch)
         images = jax.jit(functools.partial(stage_render, world))(states)
         batch_rows = tick_profile(world, states, images)

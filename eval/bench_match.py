@@ -58,7 +58,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax import distributed
-from aibojax.benchmark import compile_and_time, print_table, write_report
+from aibojax.benchmark import batch_sizes, compile_and_time, print_table, write_report
 from aibojax.config import ConfigError, load_config
 from aibojax.match.abstract import MatchSimulator
 from aibojax.match.config import STRATEGY_KINDS, MatchConfig, MatchJobConfig
@@ -207,7 +207,7 @@ def _stage_profile(match, ms, params) -> dict:
 def physics_main(args, cfg: MatchConfig) -> int:
     """``--engine physics``: the table and the JSON (see the module docstring)."""
     gpu = jax.default_backend() == "gpu"
-    sizes = _sizes(args.sizes) or ([1, 64, 256, 1024] if gpu else [1, 2])
+    sizes = args.sizes or ([1, 64, 256, 1024] if gpu else [1, 2])
     frames = args.frames or 8
     rows = []
     for b in sizes:
@@ -271,23 +271,11 @@ def against_off_main(args) -> int:
     return 0
 
 
-def _sizes(text: str | None) -> list[int] | None:
-    """``--sizes`` "1,1024,4096" -> [1, 1024, 4096]; None when not given."""
-    if text is None:
-        return None
-    try:
-        sizes = [int(s) for s in text.split(",")]
-    except ValueError:
-        raise ValueError(f"--sizes {text!r}: must be comma-separated integers") from None
-    if not sizes or min(sizes) < 1:
-        raise ValueError(f"--sizes {text!r}: batch sizes must be >= 1")
-    return sizes
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", required=True, help="JSON output path")
-    ap.add_argument("--sizes", default=None, help="comma-separated batch sizes")
+    ap.add_argument("--sizes", type=batch_sizes, default=None,
+                    help="comma-separated batch sizes")
     ap.add_argument("--ticks", type=int, default=None, help="ticks timed per match")
     ap.add_argument("--config", default=None, help="configs/match.yaml (default: built-in)")
     ap.add_argument("--engine", choices=("abstract", "physics"), default="abstract")
@@ -311,7 +299,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         cfg = load_config(MatchJobConfig, args.config, args.overrides).match
-        sizes = _sizes(args.sizes)
+        sizes = args.sizes
     except (ConfigError, FileNotFoundError, ValueError) as e:
         ap.error(str(e))
     if args.ticks is not None and (args.ticks <= 0 or args.ticks % 2):

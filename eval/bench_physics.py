@@ -35,7 +35,7 @@ import numpy as np
 from mujoco import mjx
 from mujoco import rollout as mj_rollout
 
-from aibojax.benchmark import compile_and_time, print_table, write_report
+from aibojax.benchmark import batch_sizes, compile_and_time, print_table, write_report
 from aibojax.field import DEFAULT_FIELD
 from aibojax.motion.walk import DEFAULT_VECTOR
 from aibojax.sim.scene import SCENE_SETTINGS, build_scene
@@ -188,7 +188,8 @@ SCENE_COLUMNS = ["scene", "settings", "robots", "engine", "batch", "compile_s", 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="out/bench/physics.json")
-    parser.add_argument("--sizes", default=None, help="comma-separated batch sizes")
+    parser.add_argument("--sizes", type=batch_sizes, default=None,
+                        help="comma-separated batch sizes")
     parser.add_argument("--settings", default="fast", help="comma-separated: fast,accurate")
     parser.add_argument("--frames", type=int, default=20, help="8 ms control frames per run")
     parser.add_argument("--scenes", default="", help="robot counts of match scenes: 1,2,4,8")
@@ -202,8 +203,7 @@ def main(argv: list[str] | None = None) -> None:
         if settings not in SCENE_SETTINGS:
             parser.error(f"--scene-settings: {settings!r} unknown; use {sorted(SCENE_SETTINGS)}")
     gpu = jax.default_backend() != "cpu"
-    sizes = [int(s) for s in (args.sizes or ("1024,4096,16384,32768" if gpu else "64,2048"))
-             .split(",")]
+    sizes = args.sizes or ([1024, 4096, 16384, 32768] if gpu else [64, 2048])
     rows = []
     for physics in (args.settings.split(",") if args.walk else []):
         world = WalkWorld.create(physics)

@@ -1,23 +1,19 @@
-"""The localization benchmark's counts of an optimized program (``hlo_counts``), on
+"""The benchmarks' counts of an optimized program (``benchmark.hlo_op_counts``), on
 programs whose sorts, loops and chains of dependent ops are known."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import jax
 import jax.numpy as jnp
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "eval"))
-from bench_localization import hlo_counts  # noqa: E402
+from aibojax.benchmark import hlo_op_counts
 
 
 def _counts(fn, *args):
-    return hlo_counts(jax.jit(fn).lower(*args).compile().as_text())
+    return hlo_op_counts(jax.jit(fn).lower(*args).compile().as_text())
 
 
-def test_hlo_counts_see_sorts_loops_and_dependent_chains():
+def test_hlo_op_counts_see_sorts_loops_and_dependent_chains():
     x = jnp.linspace(0.0, 1.0, 64)
 
     def loop(v):
@@ -25,7 +21,7 @@ def test_hlo_counts_see_sorts_loops_and_dependent_chains():
 
     looped = _counts(lambda v: jnp.sort(loop(v)) * 2.0, x)
     assert looped["sort"] == 1 and looped["while"] == 1
-    assert looped["depth"] >= 2 and looped["entry_ops"] >= looped["depth"]
+    assert looped["depth"] >= 2 and looped["ops"] >= looped["depth"]
 
     def chain(v, n):  # n reductions, each needing the one before
         for _ in range(n):
