@@ -302,12 +302,10 @@ def comparison_table(c: dict) -> str:
         cell = lambda e, p=p: (f"{sign[p[e + '_order']]}"  # noqa: E731
                                f"{' (separated)' if p[e + '_separated'] else ''}")
         lines.append(f"| {p['a']} vs {p['b']} | {cell(e1)} | {cell(e2)} |")
-    verdict = ("agree" if c["agree"] else "are consistent (no pair separated in opposite "
-               "orders by both)" if c["consistent"] else "disagree")
     corr = lambda x: "undefined (all tied)" if x is None else f"{x:+.2f}"  # noqa: E731
     lines += ["", f"Spearman rank correlation {corr(c['spearman'])}, Kendall tau "
               f"{corr(c['kendall_tau'])}; same order: {c['same_order']}; the rankings "
-              f"{verdict}."]
+              f"{tournament.verdict(c)}."]
     return "\n".join(lines) + "\n"
 
 

@@ -17,6 +17,7 @@ from tqdm import tqdm  # noqa: E402
 
 from aibojax import field as fieldlib  # noqa: E402
 from aibojax.io.common import atomic_write_figure  # noqa: E402
+from aibojax.match import tournament  # noqa: E402
 
 TEAM_COLOURS = ("#d62728", "#1f3fbf")  # red, dark blue
 GOAL_COLOURS = ("#e8c300", "#4fb3e8")  # yellow (-x), sky-blue (+x)
@@ -147,12 +148,10 @@ def ranking_comparison_figure(comparison: dict):
     ax.axvline(0, color="k", lw=0.8)
     ax.set_xlabel("mean goal difference per match (goals), 95% interval")
     ax.legend(fontsize=8, loc="lower right")
-    verdict = "agree" if comparison["agree"] else (
-        "consistent" if comparison["consistent"] else "disagree")
     rho = comparison["spearman"]
     rho = "undefined" if rho is None else f"{rho:+.2f}"
-    ax.set_title(f"rankings of two engines on one schedule: Spearman {rho}, rankings "
-                 f"{verdict}")
+    ax.set_title(f"rankings of two engines on one schedule: Spearman {rho}\n"
+                 f"rankings {tournament.verdict(comparison)}", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -247,6 +247,16 @@ def compare_rankings(first: dict, second: dict, engines: tuple[str, str] = ("phy
             "same_order": bool(np.array_equal(ranks[engines[0]], ranks[engines[1]]))}
 
 
+
+def verdict(comparison: dict) -> str:
+    """``compare_rankings``' verdict in words: "agree: ...", "consistent: ..." or
+    "disagree: ..."."""
+    if comparison["agree"]:
+        return "agree: no pair either engine separates is ordered the other way"
+    if comparison["consistent"]:
+        return "consistent: no pair both engines separate is ordered oppositely"
+    return "disagree: a pair both engines separate is ordered oppositely"
+
 def switched_off_params(engine, strategy: str, n: int, num_robots: int, seed: int = 0):
     """``n`` matches of ``strategy`` against a team whose robots are all switched off
     (``robot_off``), the playing team team 0 in even matches and team 1 in odd ones (so
