@@ -308,6 +308,9 @@ def main(argv=None) -> int:
         ap.error(f"--per-side {args.per_side}: must be 1 to 4")
     if args.frames is not None and args.frames < 1:
         ap.error(f"--frames {args.frames}: must be >= 1")
+    if args.engine != "physics" and (args.against_off is not None or args.profile):
+        ap.error("--against-off and --profile time physics matches: they need "
+                 "--engine physics")
     if args.engine == "physics":
         from aibojax.match.physics import PhysicsMatchConfig
 

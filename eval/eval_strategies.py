@@ -136,12 +136,17 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(cfg: MatchJobConfig, args) -> int:
     progress = not args.no_progress
+    physics = getattr(args, "engine", "abstract") == "physics"
+    if getattr(args, "compare", False) and not physics:
+        print("error: --compare plays the abstract engine beside physics: it needs "
+              "--engine physics", file=sys.stderr)
+        return 2
     ev = cfg.eval
     out = Path(ev.out)
     out.mkdir(parents=True, exist_ok=True)
     dump_config(cfg, out / "config.yaml")
     export_tsd(out / "tsd.json", tsdlib.to_arrays(tsdlib.build_tsd()))
-    if getattr(args, "engine", "abstract") == "physics":
+    if physics:
         return run_physics(cfg, args, out, progress)
 
     sim = MatchSimulator(cfg.match, trace_every=ev.heatmap_every)
