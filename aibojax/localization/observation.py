@@ -180,6 +180,14 @@ def log_likelihood(pose: jax.Array, percepts: LandmarkObservations, features: Fi
     are its residuals (distance, bearing, orientation) against candidate feature c of
     its kind and fp is the false-positive rate. No percepts: 0.
     """
+    return sum(log_likelihood_parts(pose, percepts, features, params))
+
+
+def log_likelihood_parts(pose: jax.Array, percepts: LandmarkObservations,
+                         features: FieldFeatures, params: LocalizationParams):
+    """``log_likelihood``'s three terms, () float32 each: the landmarks' (beacons and
+    goal posts, which say where on the field they are), the lines' and the corners'
+    (which fit a pose and its mirror image alike)."""
     p = percepts
     sb, so = params.obs_sigma_bearing, params.obs_sigma_orient
     # landmarks: (slots, 2 candidates)
@@ -199,9 +207,9 @@ def log_likelihood(pose: jax.Array, percepts: LandmarkObservations, features: Fi
     z2 = z2 + (wrap_angle(p.corner_bearing[:, None] - b_hat) / sb) ** 2
     z2 = z2 + (wrap_angle(p.corner_orient[:, None] - o_hat) / so) ** 2
     cn = _match(z2, p.corner_kind[:, None] == features.corner_kind[None], params)
-    return (jnp.sum(jnp.where(p.lm_valid, jnp.log(lm), 0.0))
-            + jnp.sum(jnp.where(p.line_valid, jnp.log(ln), 0.0))
-            + jnp.sum(jnp.where(p.corner_valid, jnp.log(cn), 0.0)))
+    return (jnp.sum(jnp.where(p.lm_valid, jnp.log(lm), 0.0)),
+            jnp.sum(jnp.where(p.line_valid, jnp.log(ln), 0.0)),
+            jnp.sum(jnp.where(p.corner_valid, jnp.log(cn), 0.0)))
 
 
 @struct.dataclass
@@ -209,12 +217,16 @@ class Hypotheses:
     """Full poses implied by percepts alone, with rough stds and weights.
 
     pose: (H, 3) (x, y, theta); sigma: (H, 3) std (m, m, rad); weight: (H,) >= 0,
-    zero for slots that hold no hypothesis.
+    zero for slots that hold no hypothesis. log_lik: (H,) ``log_likelihood`` of all the
+    frame's percepts at each pose; landmark_log_lik: (H,) its beacons' and goal posts'
+    share alone (-inf for empty slots, both).
     """
 
     pose: jax.Array
     sigma: jax.Array
     weight: jax.Array
+    log_lik: jax.Array
+    landmark_log_lik: jax.Array
 
 
 def _rot(theta, v):
@@ -323,8 +335,9 @@ def pose_hypotheses(percepts: LandmarkObservations, features: FieldFeatures,
     weight = jnp.concatenate([pair_w, corner_w])
     # every percept of the frame votes: a symmetric match that a unique landmark
     # contradicts loses its weight, one that nothing contradicts keeps it
-    ll = jax.vmap(log_likelihood, in_axes=(0, None, None, None))(poses, p, features, params)
-    ll = jnp.where(weight > 0, ll, -jnp.inf)
+    lm_ll, line_ll, corner_ll = jax.vmap(log_likelihood_parts, in_axes=(0, None, None, None))(
+        poses, p, features, params)
+    ll = jnp.where(weight > 0, lm_ll + line_ll + corner_ll, -jnp.inf)
     weight = weight * jnp.exp(ll - jnp.maximum(jnp.max(ll), -1e30))
     # A beacon or goal post that a pose contradicts costs it a factor false_positive
     # only: the floor keeps false percepts from vetoing. Keeping just the hypotheses
@@ -333,8 +346,10 @@ def pose_hypotheses(percepts: LandmarkObservations, features: FieldFeatures,
     # identified landmarks do not support, while a pose and its mirror that fit
     # everything seen equally both stay.
     weight = jnp.where(weight >= MIN_RELATIVE_WEIGHT * jnp.max(weight), weight, 0.0)
+    weight = jnp.where(jnp.isfinite(weight), weight, 0.0)
     return Hypotheses(pose=poses, sigma=jnp.concatenate([pair_sigma, corner_sigma]),
-                      weight=jnp.where(jnp.isfinite(weight), weight, 0.0))
+                      weight=weight, log_lik=jnp.where(weight > 0, ll, -jnp.inf),
+                      landmark_log_lik=jnp.where(weight > 0, lm_ll, -jnp.inf))
 
 
 @struct.dataclass

@@ -72,6 +72,13 @@ MIN_CLUSTER_MASS = 0.6  # a main cluster with less is ambiguous (e.g. symmetric 
 # taken as the truth: one landmark's worth (a landmark that does not fit at a pose is
 # still worth the false-positive rate, 0.05 = e^-3)
 MIRROR_MARGIN = 3.0
+# A frame's beacons and goal posts support a full pose when they fit it better than as
+# false positives all, by this much log-likelihood (one landmark within about 1.8 std)
+SUPPORT_MARGIN = 1.5
+# Gate of implied values around the main cluster: values farther than GATE x (cluster
+# std (+) the value's std) count little. Unlike the belief's own density, whose
+# triangles have compact support, the gate reaches past the cluster's edge.
+GATE = 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,6 +193,34 @@ def _agreement(d: PWL, v: jax.Array, floor: jax.Array) -> jax.Array:
     return floor + q / jnp.maximum(jnp.max(d.ys), 1e-30)
 
 
+def _gate(v: jax.Array, mean: jax.Array, spread: jax.Array, sigma: jax.Array,
+          circular: bool = False) -> jax.Array:
+    """exp(-z^2 / 2) of values v (...) about the main cluster's mean, z in units of
+    ``GATE`` x hypot(cluster std, the values' own std ``sigma``)."""
+    d = wrap_angle(v - mean) if circular else v - mean
+    return jnp.exp(-0.5 * (d / (GATE * jnp.hypot(spread, sigma))) ** 2)
+
+
+def _pose_gate(poses: jax.Array, sigmas: jax.Array, mean: jax.Array,
+               spread: jax.Array) -> jax.Array:
+    """``_gate`` (H,) of full poses (H, 3) with stds (H, 3): the product over x, y, theta."""
+    return (_gate(poses[:, 0], mean[0], spread[0], sigmas[:, 0])
+            * _gate(poses[:, 1], mean[1], spread[1], sigmas[:, 1])
+            * _gate(poses[:, 2], mean[2], spread[2], sigmas[:, 2], circular=True))
+
+
+def _supported(hyp, p: LandmarkObservations, prm: LocalizationParams) -> jax.Array:
+    """(H,) bool: the frame's beacons and goal posts fit each full pose better than as
+    false positives all (by ``SUPPORT_MARGIN``); every pose, in a frame without them.
+
+    A corner matches every field corner of its kind; where the landmarks seen fit none
+    of those poses (a junction misread as an L, say), the corner fixes nothing.
+    """
+    n = jnp.sum(p.lm_valid)
+    floor = n * jnp.log(jnp.clip(prm.false_positive, 1e-6, 1.0))
+    return (n == 0) | (hyp.landmark_log_lik > floor + SUPPORT_MARGIN)
+
+
 def _joint_agreement(state: PLPDLState, poses: jax.Array, floor: jax.Array) -> jax.Array:
     """Agreement (H,) of full poses (H, 3) with the belief: the product over x, y, theta."""
     return (_agreement(state.x, poses[:, 0], floor) * _agreement(state.y, poses[:, 1], floor)
@@ -227,15 +262,21 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
     # mass, and noise then swaps the modes.
     floor = jnp.where(state.request_sensing, FLOOR, 0.0)
     heading_known = spread[2] < 0.5 * prm.reset_spread_theta
-    position_known = jnp.maximum(spread[0], spread[1]) < 0.5 * prm.reset_spread_xy
+    position_known = jnp.maximum(spread[0], spread[1]) < prm.reset_spread_xy
 
     # full poses, weighted by geometry and by agreement with the belief. Lines and
     # corners alone fit a pose and its mirror image equally: there the previous belief
     # picks the side, and a hypothesis whose mirror image it prefers is dropped.
+    # Poses that the beacons and goals seen do not support are dropped; the landmarks'
+    # poses may lie just outside the belief's support (the gate lets them in), the
+    # symmetric ones must lie near the belief as well (a corner matches a dozen).
     hyp = pose_hypotheses(p, features, prm)
     agree = _joint_agreement(state, hyp.pose, floor)
     side = identified | (agree >= _joint_agreement(state, mirror_pose(hyp.pose), floor))
-    w_full = hyp.weight * agree * side
+    near = _pose_gate(hyp.pose, hyp.sigma, pose, spread)
+    agree = jnp.where(identified, jnp.maximum(agree, near), agree * near)
+    supported = _supported(hyp, p, prm)
+    w_full = hyp.weight * supported * agree * side
 
     # one landmark: position given the heading, heading given the position
     cand = features.landmark_xy[p.lm_kind]  # (L, 2, 2)
@@ -244,12 +285,18 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
     pos = cand - p.lm_dist[:, None, None] * jnp.stack([jnp.cos(ang), jnp.sin(ang)], -1)
     s_pos = (prm.obs_sigma_dist_abs + prm.obs_sigma_dist_rel * p.lm_dist
              + p.lm_dist * (sb + spread[2]))[:, None] * jnp.ones(ok.shape)
-    w_pos = (ok * heading_known * _agreement(state.x, pos[..., 0], floor)
-             * _agreement(state.y, pos[..., 1], floor))
+    w_pos = ok * heading_known * jnp.maximum(
+        _agreement(state.x, pos[..., 0], floor) * _agreement(state.y, pos[..., 1], floor),
+        _gate(pos[..., 0], pose[0], spread[0], s_pos) * _gate(pos[..., 1], pose[1], spread[1],
+                                                              s_pos))
     d_lm, b_lm = range_bearing(pose, cand)
     head = wrap_angle(b_lm + pose[2] - p.lm_bearing[:, None])
     s_head = sb + jnp.hypot(spread[0], spread[1]) / jnp.maximum(d_lm, 0.3)
-    w_head = ok * position_known * _agreement(state.theta, head, floor)
+    # A landmark's bearing pins the heading whenever the position is roughly known (its
+    # spread enters s_head); the gate lets a heading off by more than the belief's
+    # width (turns the leg odometry missed) be corrected.
+    w_head = ok * position_known * jnp.maximum(
+        _agreement(state.theta, head, floor), _gate(head, pose[2], spread[2], s_head, True))
 
     # one line: the coordinate across it, given the heading
     t = features.line_b - features.line_a
@@ -263,8 +310,16 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
         (prm.obs_sigma_dist_abs + prm.obs_sigma_dist_rel * p.line_dist)[:, None], coord.shape)
     w_line = p.line_valid[:, None] * heading_known * jnp.exp(
         -0.5 * (mis / (sb + spread[2])) ** 2)
-    w_line_x = w_line * vertical * _agreement(state.x, coord, floor)
-    w_line_y = w_line * ~vertical * _agreement(state.y, coord, floor)
+    w_line_x = (w_line * vertical * _agreement(state.x, coord, floor)
+                * _gate(coord, pose[0], spread[0], s_line))
+    w_line_y = (w_line * ~vertical * _agreement(state.y, coord, floor)
+                * _gate(coord, pose[1], spread[1], s_line))
+    # one line: the heading, up to a quarter turn (every field line is axis-aligned, so
+    # its foot lies along +-x or +-y): the candidate nearest the belief's heading counts
+    head_line = wrap_angle(jnp.arange(4) * (jnp.pi / 2) - p.line_bearing[:, None])
+    s_head_line = jnp.full(head_line.shape, sb)
+    w_head_line = (p.line_valid[:, None] * (spread[2] < prm.reset_spread_theta)
+                   * _gate(head_line, pose[2], spread[2], s_head_line, True))
 
     def cat(*a):
         return jnp.concatenate([jnp.reshape(v, -1) for v in a])
@@ -273,8 +328,9 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
           cat(w_full, w_pos, w_line_x))
     ys = (cat(hyp.pose[:, 1], pos[..., 1], coord), cat(hyp.sigma[:, 1], s_pos, s_line),
           cat(w_full, w_pos, w_line_y))
-    ts = (cat(hyp.pose[:, 2], head), cat(hyp.sigma[:, 2], s_head), cat(w_full, w_head))
-    return xs, ys, ts, hyp, pose, spread
+    ts = (cat(hyp.pose[:, 2], head, head_line), cat(hyp.sigma[:, 2], s_head, s_head_line),
+          cat(w_full, w_head, w_head_line))
+    return xs, ys, ts, hyp, supported, pose, spread
 
 
 def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Array,
@@ -290,8 +346,11 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
     prm = state.params
     p = sanitize_percepts(percepts)
     identified = jnp.any(p.lm_valid)
-    xs, ys, ts, hyp, pose, _ = _implied_values(state, p, features, identified)
-    fixes_pose = identified & (jnp.max(hyp.weight) > 0.5)
+    xs, ys, ts, hyp, supported, pose, _ = _implied_values(state, p, features, identified)
+    # a fix: a full pose that the beacons and goals seen support, and, to reseed a
+    # belief that tracks, one that explains the frame better than its estimate does
+    fix = (hyp.weight > 0.5) & supported
+    fixes_pose = identified & jnp.any(fix)
     # kidnap evidence (Lenser & Veloso): the percepts are unlikely at the estimate
     seen = num_seen(p)
     ll = log_likelihood(pose, p, features, prm)
@@ -302,7 +361,8 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
     # estimate's mirror image far better than the estimate, so one frame reseeds it
     mirrored = identified & (log_likelihood(mirror_pose(pose), p, features, prm)
                              > ll + MIRROR_MARGIN)
-    kidnapped = fixes_pose & ((mismatch >= prm.kidnap_frames) | mirrored)
+    better = jnp.max(jnp.where(fix, hyp.log_lik, -jnp.inf)) > ll + MIRROR_MARGIN
+    kidnapped = fixes_pose & better & ((mismatch >= prm.kidnap_frames) | mirrored)
 
     # A belief too spread to trust is replaced (p = 1) by what the percepts imply,
     # still weighted by agreement with it; after a kidnap, by the percepts alone.
@@ -312,7 +372,8 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
     keep = ~kidnapped  # a kidnap drops the partial (belief-conditioned) values too
 
     def weights(w):
-        return jnp.concatenate([jnp.where(kidnapped, hyp.weight, w[:n]), w[n:] * keep])
+        return jnp.concatenate([jnp.where(kidnapped, hyp.weight * supported, w[:n]),
+                                w[n:] * keep])
 
     def mix(d, c, sg, w):
         return _mix_in(d, c, sg, w, belief, reset | kidnapped)
