@@ -217,15 +217,14 @@ class Hypotheses:
     """Full poses implied by percepts alone, with rough stds and weights.
 
     pose: (H, 3) (x, y, theta); sigma: (H, 3) std (m, m, rad); weight: (H,) >= 0,
-    zero for slots that hold no hypothesis. log_lik: (H,) ``log_likelihood`` of all the
-    frame's percepts at each pose; landmark_log_lik: (H,) its beacons' and goal posts'
-    share alone (-inf for empty slots, both).
+    zero for slots that hold no hypothesis. landmark_log_lik: (H,) the log-likelihood of
+    the frame's beacons and goal posts at each pose (``log_likelihood_parts``; -inf for
+    empty slots).
     """
 
     pose: jax.Array
     sigma: jax.Array
     weight: jax.Array
-    log_lik: jax.Array
     landmark_log_lik: jax.Array
 
 
@@ -348,8 +347,7 @@ def pose_hypotheses(percepts: LandmarkObservations, features: FieldFeatures,
     weight = jnp.where(weight >= MIN_RELATIVE_WEIGHT * jnp.max(weight), weight, 0.0)
     weight = jnp.where(jnp.isfinite(weight), weight, 0.0)
     return Hypotheses(pose=poses, sigma=jnp.concatenate([pair_sigma, corner_sigma]),
-                      weight=weight, log_lik=jnp.where(weight > 0, ll, -jnp.inf),
-                      landmark_log_lik=jnp.where(weight > 0, lm_ll, -jnp.inf))
+                      weight=weight, landmark_log_lik=jnp.where(weight > 0, lm_ll, -jnp.inf))
 
 
 @struct.dataclass

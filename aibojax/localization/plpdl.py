@@ -56,6 +56,7 @@ from aibojax.localization.observation import (
     FieldFeatures,
     LandmarkObservations,
     log_likelihood,
+    log_likelihood_parts,
     num_seen,
     pose_hypotheses,
     range_bearing,
@@ -73,8 +74,9 @@ MIN_CLUSTER_MASS = 0.6  # a main cluster with less is ambiguous (e.g. symmetric 
 # still worth the false-positive rate, 0.05 = e^-3)
 MIRROR_MARGIN = 3.0
 # A frame's beacons and goal posts support a full pose when they fit it better than as
-# false positives all, by this much log-likelihood (one landmark within about 1.8 std)
-SUPPORT_MARGIN = 1.5
+# false positives all, by this much log-likelihood (one landmark within about 2.2 std);
+# a reseed needs a pose they fit better than the estimate by as much
+SUPPORT_MARGIN = 1.0
 # Gate of implied values around the main cluster: values farther than GATE x (cluster
 # std (+) the value's std) count little. Unlike the belief's own density, whose
 # triangles have compact support, the gate reaches past the cluster's edge.
@@ -347,13 +349,13 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
     p = sanitize_percepts(percepts)
     identified = jnp.any(p.lm_valid)
     xs, ys, ts, hyp, supported, pose, _ = _implied_values(state, p, features, identified)
-    # a fix: a full pose that the beacons and goals seen support, and, to reseed a
-    # belief that tracks, one that explains the frame better than its estimate does
+    # a fix: a full pose that the beacons and goals seen support
     fix = (hyp.weight > 0.5) & supported
     fixes_pose = identified & jnp.any(fix)
     # kidnap evidence (Lenser & Veloso): the percepts are unlikely at the estimate
     seen = num_seen(p)
-    ll = log_likelihood(pose, p, features, prm)
+    lm_ll, line_ll, corner_ll = log_likelihood_parts(pose, p, features, prm)
+    ll = lm_ll + line_ll + corner_ll
     per_percept = jnp.exp(ll / jnp.maximum(seen, 1))
     bad = (seen > 0) & (per_percept < prm.srl_threshold)
     mismatch = jnp.where(bad, state.mismatch + 1, jnp.where(seen > 0, 0.0, state.mismatch))
@@ -361,7 +363,10 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
     # estimate's mirror image far better than the estimate, so one frame reseeds it
     mirrored = identified & (log_likelihood(mirror_pose(pose), p, features, prm)
                              > ll + MIRROR_MARGIN)
-    better = jnp.max(jnp.where(fix, hyp.log_lik, -jnp.inf)) > ll + MIRROR_MARGIN
+    # Misread corners and lines make the percepts unlikely at a right estimate too:
+    # only a pose that the beacons and goals fit better than the estimate reseeds.
+    better = (jnp.max(jnp.where(fix, hyp.landmark_log_lik, -jnp.inf))
+              > lm_ll + SUPPORT_MARGIN)
     kidnapped = fixes_pose & better & ((mismatch >= prm.kidnap_frames) | mirrored)
 
     # A belief too spread to trust is replaced (p = 1) by what the percepts imply,
