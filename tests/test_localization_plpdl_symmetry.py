@@ -15,8 +15,16 @@ import numpy as np
 
 from aibojax.localization import LocalizationParams, SensorSim, make_localizer
 from aibojax.localization import scenario as sc
-from aibojax.localization.observation import simulate_percepts
+from aibojax.localization.observation import (
+    empty_percepts,
+    line_range_bearing,
+    log_likelihood,
+    pose_hypotheses,
+    range_bearing,
+    simulate_percepts,
+)
 from aibojax.localization.plpdl import mirror_pose
+from aibojax.localization.pwl import wrap_angle
 
 BATCH = 4
 STEPS = 60  # 6 s at 10 Hz
@@ -106,3 +114,66 @@ def test_a_yellow_goal_post_resolves_a_mirrored_belief():
     assert np.all(to_mirror > 1.2), to_mirror
     assert np.median(to_truth) < 0.25, to_truth
     assert np.all(to_truth < 0.8), to_truth
+
+
+SKY_BLUE = 5  # landmark kind of the sky-blue goal's posts (at +x)
+
+
+def _misread_corner_frames(truth: np.ndarray, frames: int) -> list:
+    """Percepts built by hand at each pose of ``truth`` (B, 3), standing still: the goal
+    line x = 2.7 and the two T junctions of the goal area's lines with it, each misread
+    as an L whose bisector points 45 degrees off the T's stem (a misreading seen in the
+    closed loop); in the last frame the sky-blue post at y = +-0.4 as well. Distances
+    and bearings are exact (``range_bearing``, ``line_range_bearing``)."""
+    loc = _compiled()[0]
+    f = loc.features
+    frames_out = []
+    for t in range(frames):
+        seen = []
+        for pose in jnp.asarray(truth):
+            side = jnp.sign(pose[1])
+            d_line, b_line = line_range_bearing(pose, f.line_a[1:2], f.line_b[1:2])
+            d_c, b_c = range_bearing(pose, jnp.array([[2.7, 0.65], [2.7, -0.65]]) * side)
+            post = jnp.array([[2.7, 0.4 * side]])
+            d_p, b_p = range_bearing(pose, post)
+            p = empty_percepts()
+            seen.append(p.replace(
+                line_dist=p.line_dist.at[0].set(d_line[0]),
+                line_bearing=p.line_bearing.at[0].set(b_line[0]),
+                line_valid=p.line_valid.at[0].set(True),
+                corner_kind=jnp.zeros(2, jnp.int32), corner_dist=d_c, corner_bearing=b_c,
+                corner_orient=jnp.full(2, wrap_angle(np.pi - pose[2] - np.pi / 4)),
+                corner_valid=jnp.ones(2, bool),
+                lm_kind=p.lm_kind.at[0].set(SKY_BLUE), lm_dist=p.lm_dist.at[0].set(d_p[0]),
+                lm_bearing=p.lm_bearing.at[0].set(b_p[0]),
+                lm_valid=p.lm_valid.at[0].set(t == frames - 1)))
+        frames_out.append(jax.tree.map(lambda *a: jnp.stack(a), *seen))
+    return frames_out
+
+
+def test_a_misread_corner_and_a_goal_post_do_not_move_a_right_belief():
+    """A belief at the truth, in front of the sky-blue goal, sees two misread corners for
+    nine frames (the percepts are unlikely at the truth: the kidnap counter climbs) and
+    then the sky-blue post too, which fits the truth and none of the misread corners'
+    matches (poses all around the field). In the closed loop the old update
+    reseeded from those matches (jumps of 4-5 m, eval/RESULTS.md). Here every estimate
+    stays within 0.3 m of the truth in every frame."""
+    loc, init, step = _compiled()
+    truth = np.array([[1.9, -0.75, 0.5], [1.9, 0.75, -0.5], [1.6, -0.5, 0.2],
+                      [1.6, 0.5, -0.2]], np.float32)
+    frames = _misread_corner_frames(truth, 10)
+    prm = LocalizationParams()
+    # the setup is what it claims: the misread frames are unlikely at the truth (mean
+    # likelihood of the 3 percepts), and the last frame's corner matches include full
+    # poses far from it
+    ll = jax.vmap(log_likelihood, in_axes=(0, 0, None, None))(jnp.asarray(truth), frames[0],
+                                                             loc.features, prm)
+    assert np.all(np.exp(np.asarray(ll) / 3) < prm.srl_threshold), ll
+    hyp = pose_hypotheses(jax.tree.map(lambda a: a[0], frames[-1]), loc.features, prm)
+    far = np.hypot(*(np.asarray(hyp.pose)[:, :2] - truth[0, :2]).T) > 1.5
+    assert np.any(far & (np.asarray(hyp.weight) > 0.5)), hyp
+    state = init(jnp.asarray(truth))
+    for t, seen in enumerate(frames):
+        state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(200 + t))
+        to_truth, _ = _errors(est, truth)
+        assert np.all(to_truth < 0.3), (t, to_truth)
