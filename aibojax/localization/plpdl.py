@@ -316,12 +316,6 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
                 * _gate(coord, pose[0], spread[0], s_line))
     w_line_y = (w_line * ~vertical * _agreement(state.y, coord, floor)
                 * _gate(coord, pose[1], spread[1], s_line))
-    # one line: the heading, up to a quarter turn (every field line is axis-aligned, so
-    # its foot lies along +-x or +-y): the candidate nearest the belief's heading counts
-    head_line = wrap_angle(jnp.arange(4) * (jnp.pi / 2) - p.line_bearing[:, None])
-    s_head_line = jnp.full(head_line.shape, sb)
-    w_head_line = (p.line_valid[:, None] * (spread[2] < prm.reset_spread_theta)
-                   * _gate(head_line, pose[2], spread[2], s_head_line, True))
 
     def cat(*a):
         return jnp.concatenate([jnp.reshape(v, -1) for v in a])
@@ -330,8 +324,7 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
           cat(w_full, w_pos, w_line_x))
     ys = (cat(hyp.pose[:, 1], pos[..., 1], coord), cat(hyp.sigma[:, 1], s_pos, s_line),
           cat(w_full, w_pos, w_line_y))
-    ts = (cat(hyp.pose[:, 2], head, head_line), cat(hyp.sigma[:, 2], s_head, s_head_line),
-          cat(w_full, w_head, w_head_line))
+    ts = (cat(hyp.pose[:, 2], head), cat(hyp.sigma[:, 2], s_head), cat(w_full, w_head))
     return xs, ys, ts, hyp, supported, pose, spread
 
 
