@@ -38,6 +38,14 @@ is dropped. A frame whose beacons and goals fit the estimate's mirror image far 
 than the estimate (``MIRROR_MARGIN``) reseeds at once, without waiting
 ``kidnap_frames``.
 
+Misreads (an L reported where a T is, lines off) make the percepts unlikely at a right
+estimate too, so a reseed (reset or kidnap) takes only full poses that the frame's
+beacons and goal posts support (``SUPPORT_MARGIN``), and a kidnap one that they fit
+better than the estimate. Implied values are also gated about the main cluster
+(``GATE``): values from lines and corners must lie near it (a corner matches a dozen
+field corners), values from beacons and goals may lie just outside the belief's support,
+so a seen goal corrects a heading that the leg odometry let drift.
+
 Cost: every step has fixed trip counts and no data-dependent loop (see ``pwl``), so a
 vmapped batch runs in lockstep on a GPU.
 """
