@@ -20,6 +20,23 @@ MuJoCo ``rollout``, in world-steps/s and robot-steps/s (world steps x robots), e
 ratio of the walk world's steps/s on the same engine and batch (the issue's target: >= 50%
 at 8 robots). ``--robot-contact`` picks the robot-robot contact classes; ``--scene-mjx 0``
 skips the MJX scene runs (minutes of compile each on CPU).
+
+``--per-robot 8`` compares what MJX physics costs per robot in the one-robot scene (the
+closed loop's, ``scene_fast``) and in the 8-robot match scene (``scene_cg``, the match's
+MJX settings) at the same number of robots: ``--per-robot-batches`` worlds of one robot
+against a batch of the robots / 8 match worlds (default 8: 8 one-robot worlds against one
+match world). Each row gives the model's structure (nv; contacts, constraint rows and
+entries of the dense constraint Jacobian nefc x nv, per world and per robot, with the
+rows by kind and, beside them, the contacts and rows C MuJoCo has after the run, only those
+that act; solver,
+iterations, line-search iterations, mass matrix dense or sparse), XLA's cost estimate of
+one step (FLOPs and bytes per robot; XLA counts each loop body once, so one solver
+iteration and one line-search iteration), the compiled program's kernels, and the run
+time per robot-step; ``vs_one_robot`` is the per-robot time over the one-robot scene's,
+same run. ``--variants`` picks the MJX options compared: ``default`` (the scenes as
+built), ``all_contacts`` (no ``mjx_contacts`` limit), ``dense_m`` (a dense mass matrix),
+``no_frictionloss`` (the joints' dry friction off: one constraint row per joint less; this
+one changes the physics, it only says what those rows cost).
 """
 
 from __future__ import annotations
@@ -34,11 +51,20 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 from mujoco import rollout as mj_rollout
+from mujoco.mjx._src import constraint, support
 
-from aibojax.benchmark import batch_sizes, compile_and_time, print_table, write_report
+from aibojax.benchmark import (
+    batch_sizes,
+    compile_and_time,
+    compile_aot,
+    hlo_op_counts,
+    print_table,
+    time_compiled,
+    write_report,
+)
 from aibojax.field import DEFAULT_FIELD
 from aibojax.motion.walk import DEFAULT_VECTOR
-from aibojax.sim.scene import SCENE_SETTINGS, build_scene
+from aibojax.sim.scene import SCENE_SETTINGS, Scene, build_scene
 from aibojax.sim.walk_env import WalkEnv, WalkEnvConfig
 from aibojax.sim.walk_world import WalkWorld
 from aibojax.sim.wrappers import wrap_for_training
@@ -181,6 +207,91 @@ def scene_rows(robots: list[int], sizes: list[int], steps: int, robot_contact: s
     return rows
 
 
+# The two scenes of --per-robot: the closed loop's one-robot scene at its physics and the
+# match scene at the settings of the match's MJX path (aibojax.match.physics.PATH_SETTINGS).
+PER_ROBOT_SCENES = ((1, "scene_fast"), (8, "scene_cg"))
+VARIANTS = ("default", "all_contacts", "dense_m", "no_frictionloss")
+
+
+def variant_scene(robots: int, settings: str, variant: str) -> Scene:
+    """The scene of ``robots`` robots at ``settings`` with one MJX option changed."""
+    if variant not in VARIANTS:
+        raise ValueError(f"variant {variant!r} unknown; use one of {VARIANTS}")
+    scene = build_scene(robots, SCENE_SETTINGS[settings],
+                        mjx_contacts=None if variant == "all_contacts" else "auto")
+    if variant == "dense_m":
+        scene.model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+    if variant == "no_frictionloss":
+        scene.model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS)
+    return scene
+
+
+def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int, steps: int,
+                  repeats: int = 5) -> dict:
+    """Structure, XLA cost and run time per robot (the best of ``repeats`` runs) of ``steps``
+    MJX steps of ``worlds`` worlds of ``scene`` from the standing state, the ball rolling."""
+    mx = mjx.put_model(scene.model)
+    qpos, qvel = rolling_ball(scene)
+    data = mjx.make_data(mx).replace(qpos=jnp.asarray(qpos), qvel=jnp.asarray(qvel),
+                                     ctrl=jnp.asarray(scene.stand_ctrl))
+    batched = jax.tree.map(lambda x: jnp.broadcast_to(x, (worlds, *x.shape)), data)
+    step = jax.vmap(lambda d: mjx.step(mx, d))
+
+    def run(d):
+        return jax.lax.fori_loop(0, steps, lambda _, x: step(x), d).qpos
+
+    compiled, compile_s = compile_aot(run, batched)
+    run_s, qpos_end = time_compiled(compiled, batched, repeats=repeats)
+    cost = compiled.cost_analysis()
+    cost = cost[0] if isinstance(cost, list) else cost  # one dict per device in older JAX
+    m, n = scene.model, scene.num_robots
+    nefc, nv = data._impl.efc_J.shape
+    _, frictionloss_rows, limit_rows, contact_rows = constraint.counts(
+        np.asarray(data._impl.efc_type))
+    c_data = mujoco.MjData(m)  # C MuJoCo keeps only the rows that act: what MJX could keep
+    c_data.qpos[:], c_data.qvel[:], c_data.ctrl[:] = qpos, qvel, scene.stand_ctrl
+    mujoco.mj_step(m, c_data, nstep=steps)
+    robots = worlds * n
+    return {
+        "scene": f"{n} robot{'s' if n > 1 else ''}", "variant": variant, "settings": settings,
+        "worlds": worlds, "robots": robots, "nv": nv, "ncon": int(data._impl.contact.dist.size),
+        "nefc": nefc, "frictionloss_rows": frictionloss_rows, "limit_rows": limit_rows,
+        "contact_rows": contact_rows, "c_ncon": int(c_data.ncon), "c_nefc": int(c_data.nefc),
+        "efc_J_per_robot": nefc * nv // n,
+        "solver": mujoco.mjtSolver(m.opt.solver).name[6:].lower(),
+        "iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations),
+        "mass_matrix": "sparse" if support.is_sparse(mx) else "dense",
+        "mflop_per_robot_step": cost.get("flops", 0.0) / robots / 1e6,
+        "mbyte_per_robot_step": cost.get("bytes accessed", 0.0) / robots / 1e6,
+        "kernels": hlo_op_counts(compiled.as_text())["ops"], "compile_s": compile_s,
+        "us_per_robot_step": 1e6 * run_s / (steps * robots),
+        "finite": bool(np.isfinite(np.asarray(qpos_end)).all()),
+    }
+
+
+def per_robot_rows(robots: int, variants: list[str], steps: int) -> list[dict]:
+    """``per_robot_row`` of each scene of ``PER_ROBOT_SCENES`` and variant at ``robots``
+    robots in all, with the per-robot time as a ratio of the one-robot scene's default."""
+    rows = []
+    for n, settings in PER_ROBOT_SCENES:
+        if robots % n:
+            raise ValueError(f"--per-robot {robots}: must be a multiple of {n}")
+        for variant in variants:
+            if variant == "dense_m" and n == 1:
+                continue  # nv = 29: MJX's mass matrix is dense already
+            rows.append(per_robot_row(variant_scene(n, settings, variant), settings, variant,
+                                      robots // n, steps))
+            base = rows[0]["us_per_robot_step"]
+            rows[-1]["vs_one_robot"] = rows[-1]["us_per_robot_step"] / base
+            print_table(rows[-1:], PER_ROBOT_COLUMNS)
+    return rows
+
+
+PER_ROBOT_COLUMNS = ["scene", "variant", "settings", "worlds", "nv", "ncon", "nefc",
+                     "frictionloss_rows", "limit_rows", "contact_rows", "c_ncon", "c_nefc",
+                     "efc_J_per_robot", "solver", "iterations", "ls_iterations", "mass_matrix",
+                     "mflop_per_robot_step", "mbyte_per_robot_step", "kernels", "compile_s",
+                     "us_per_robot_step", "vs_one_robot", "finite"]
 SCENE_COLUMNS = ["scene", "settings", "robots", "engine", "batch", "compile_s", "steps_per_s",
                  "robot_steps_per_s", "vs_walk_world", "ball_decel", "finite"]
 
@@ -198,7 +309,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--walk", type=int, default=1, help="0: skip the walk-env rows")
     parser.add_argument("--scene-settings", default="scene_fast",
                         help="comma-separated scene physics: " + ",".join(SCENE_SETTINGS))
+    parser.add_argument("--per-robot", type=batch_sizes, default=None,
+                        help="comma-separated robot counts (multiples of 8) for the per-robot "
+                             "comparison of the one-robot and the match scene")
+    parser.add_argument("--variants", default="default,all_contacts",
+                        help="comma-separated MJX variants for --per-robot: " + ",".join(VARIANTS))
     args = parser.parse_args(argv)
+    variants = args.variants.split(",")
+    for v in variants:
+        if v not in VARIANTS:
+            parser.error(f"--variants: {v!r} unknown; use {list(VARIANTS)}")
     for settings in args.scene_settings.split(","):
         if settings not in SCENE_SETTINGS:
             parser.error(f"--scene-settings: {settings!r} unknown; use {sorted(SCENE_SETTINGS)}")
@@ -222,13 +342,22 @@ def main(argv: list[str] | None = None) -> None:
     for settings in (args.scene_settings.split(",") if args.scenes else []):
         scene += scene_rows([int(n) for n in args.scenes.split(",")], sizes,
                             args.frames * 2, args.robot_contact, bool(args.scene_mjx), settings)
+    for robots in args.per_robot or []:
+        if robots % 8:
+            parser.error(f"--per-robot: {robots} is not a multiple of 8")
+        per_robot = per_robot_rows(robots, variants, args.frames * 2)
+        print()
+        print_table(per_robot, PER_ROBOT_COLUMNS)
+        rows += per_robot
     if scene:
         print()
         print_table(scene, SCENE_COLUMNS)
         rows += scene
-    print()
-    print_table(rows, ["settings", "engine", "batch", "threads", "compile_s", "run_s",
-                       "steps_per_s", "env_vs_raw", "finite"])
+    if any("engine" in r for r in rows):
+        print()
+        print_table([r for r in rows if "engine" in r],
+                    ["settings", "engine", "batch", "threads", "compile_s", "run_s",
+                     "steps_per_s", "env_vs_raw", "finite"])
     write_report(args.out, "physics", rows, frames=args.frames)
     print(f"wrote {args.out}")
 

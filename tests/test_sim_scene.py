@@ -70,31 +70,43 @@ def test_bad_arguments_are_named():
         build_scene(9)
     with pytest.raises(ValueError, match="robot_contact"):
         build_scene(1, robot_contact="all")
+    with pytest.raises(ValueError, match="mjx_contacts is 0"):
+        build_scene(1, mjx_contacts=0)
 
 
-def test_mjx_culling_keeps_every_touching_pair():
-    """Three robots in a scrum around the ball: MJX with its pair groups culled to
-    ``mjx_pairs`` finds exactly the penetrating contacts that C MuJoCo finds."""
+def test_mjx_culling_keeps_every_touching_contact():
+    """Three robots in a scrum around the ball, the third lying on its side: MJX with its
+    pair groups culled to ``mjx_pairs`` and its contacts to the default ``mjx_contacts``
+    finds exactly the penetrating contacts that C MuJoCo finds, carpet contacts included."""
     scene = build_scene(3, mjx_pairs=10)
     assert len(scene.model.pair_geom1) > 40  # 24 bumper-paw and 12 ball-paw pairs: culled
     qpos = scene.place(np.array([[0.09, 0.08, math.pi], [-0.09, 0.06, 0.0],
                                  [0.0, 0.2, -math.pi / 2]]), (0.0, 0.0))
+    side = scene.robot_qpos(2).start
+    # rolled 90 degrees about its long axis, the 0.1 m wide torso box 5 mm into the carpet
+    qpos[side + 2] = 0.045
+    yaw, roll = -math.pi / 2, math.pi / 2
+    quat = np.empty(4)
+    mujoco.mju_mulQuat(quat, np.array([math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]),
+                       np.array([math.cos(roll / 2), math.sin(roll / 2), 0, 0]))
+    qpos[side + 3 : side + 7] = quat
     mx = mjx.put_model(scene.model)
     d = mjx.make_data(mx).replace(qpos=jnp.asarray(qpos))
     d = jax.jit(lambda d: mjx.collision(mx, mjx.kinematics(mx, d)))(d)
+    unlimited = mjx.make_data(mjx.put_model(build_scene(3, mjx_contacts=None).model))
+    assert d._impl.contact.dist.size < unlimited._impl.contact.dist.size - 30
     c = mujoco.MjData(scene.model)
     c.qpos[:] = qpos
     mujoco.mj_forward(scene.model, c)
 
     def touching(geoms, dists):
-        carpet = scene.model.geom("carpet").id
-        return {tuple(sorted(map(int, g))) for g, x in zip(geoms, dists, strict=True)
-                if x < 0 and carpet not in g}
+        return {tuple(sorted(map(int, g))) for g, x in zip(geoms, dists, strict=True) if x < 0}
 
     got = touching(np.asarray(d._impl.contact.geom), np.asarray(d._impl.contact.dist))
     want = touching(c.contact.geom[: c.ncon], c.contact.dist[: c.ncon])
     names = {scene.model.geom(g).name for pair in want for g in pair}
-    assert "ball" in names and len(want) >= 5, names  # robots touch the ball and each other
+    # robots touch the ball and each other, the third lies on the carpet
+    assert {"ball", "r2/torso", "carpet"} <= names and len(want) >= 8, names
     assert got == want
 
 

@@ -31,6 +31,19 @@ through its bumper capsule (not the box, which would share a group with the wall
 ``build_scene`` refuses a ``mjx_pairs`` that would cull a group holding a wall, goal or
 pole.
 
+Most of the contacts that remain do not touch either (a standing robot's torso and head
+over the carpet, the ball's 14 wall, goal and pole pairs), but each still costs MJX
+pyramid rows of the dense constraint Jacobian (nefc x nv, nv = 6 + 23 N) in every solver
+iteration. ``mjx_contacts`` (the model's ``max_contact_points`` numeric, also ignored by C
+MuJoCo) makes MJX keep, of the contacts of each condim, only the ``mjx_contacts`` most
+penetrating; a contact not kept has no force anyway as long as no more than that many
+touch at once. The default, ``CONTACTS_PER_ROBOT`` per robot plus ``BALL_CONTACTS``, is
+above what was seen touching: at most 5 condim-3 contacts with 1 robot and 32 with 8,
+robots standing, pushed around by random joint targets or dropped on their sides and
+backs (C MuJoCo, 3 s each, 2026-12-16). With 8 robots it cuts the condim-3 contacts from
+114 to 54 and the constraint rows from 758 to 518; with 1 robot from 30 to 12 and from
+164 to 92.
+
 Layout of ``qpos``: the ball's free joint first (7), then each robot's 24 (free joint,
 12 legs, tilt/pan/nod, tail tilt/pan); ``ctrl``: 17 per robot in ``ers7.xml`` order.
 """
@@ -85,6 +98,10 @@ SCENE_FAST = dataclasses.replace(physics.FAST, iterations=4)
 # 0.49, 2 gave 0.38; C MuJoCo, 1 and 8 robots, 2026-12-16).
 SCENE_CG = dataclasses.replace(SCENE_FAST, solver="cg", iterations=6)
 SCENE_SETTINGS = {"scene_fast": SCENE_FAST, "scene_cg": SCENE_CG}
+# MJX's contacts kept per condim (``max_contact_points``): per robot its four paws and two
+# to spare (a fallen robot's torso and head), plus the ball against robots and walls.
+CONTACTS_PER_ROBOT = 6
+BALL_CONTACTS = 6
 
 
 def restitution_solref(restitution: float, stiffness: float = BALL_CONTACT_STIFFNESS,
@@ -239,8 +256,11 @@ def default_places(num_robots: int) -> np.ndarray:
 
 def build_scene(num_robots: int = 1, settings: str | physics.PhysicsSettings = SCENE_FAST,
                 robot_contact: str = "torso_legs", field: Field = DEFAULT_FIELD,
-                ball_robot_condim: int = 3, mjx_pairs: int | None = 10) -> Scene:
+                ball_robot_condim: int = 3, mjx_pairs: int | None = 10,
+                mjx_contacts: int | str | None = "auto") -> Scene:
     """Compile the scene with ``num_robots`` ERS-7s (1-8) and the given physics settings.
+    ``mjx_pairs`` and ``mjx_contacts`` (None: no limit; "auto": ``CONTACTS_PER_ROBOT`` x
+    ``num_robots`` + ``BALL_CONTACTS``) bound MJX's pairs and contacts (module docstring).
 
     Raises ``ValueError`` naming the argument for a robot count outside 1-8 or an unknown
     ``robot_contact`` (one of ``ROBOT_CONTACTS``).
@@ -253,6 +273,10 @@ def build_scene(num_robots: int = 1, settings: str | physics.PhysicsSettings = S
         raise ValueError(f"ball_robot_condim is {ball_robot_condim}; use 1 or 3")
     if mjx_pairs is not None and mjx_pairs < 1:
         raise ValueError(f"mjx_pairs is {mjx_pairs}; use None (no culling) or >= 1")
+    if mjx_contacts == "auto":
+        mjx_contacts = CONTACTS_PER_ROBOT * num_robots + BALL_CONTACTS
+    if mjx_contacts is not None and (isinstance(mjx_contacts, str) or mjx_contacts < 1):
+        raise ValueError(f"mjx_contacts is {mjx_contacts!r}; use None (no limit), 'auto' or >= 1")
     spec = _field_spec(field)
     spec.modelname = f"aibo_match_{num_robots}"
     places = default_places(num_robots)
@@ -266,6 +290,8 @@ def build_scene(num_robots: int = 1, settings: str | physics.PhysicsSettings = S
     if mjx_pairs is not None:
         _check_static_groups(spec, mjx_pairs)
         spec.add_numeric(name="max_geom_pairs", data=[mjx_pairs])
+    if mjx_contacts is not None:
+        spec.add_numeric(name="max_contact_points", data=[mjx_contacts])
     model = physics.apply_settings(spec.compile(), settings)
     substeps = int(round(0.008 / model.opt.timestep))
     single = physics.stand_state(physics.load_model(settings))
