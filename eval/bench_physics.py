@@ -23,20 +23,19 @@ skips the MJX scene runs (minutes of compile each on CPU).
 
 ``--per-robot 8`` compares what MJX physics costs per robot in the one-robot scene (the
 closed loop's, ``scene_fast``) and in the 8-robot match scene (``scene_cg``, the match's
-MJX settings) at the same number of robots: ``--per-robot-batches`` worlds of one robot
-against a batch of the robots / 8 match worlds (default 8: 8 one-robot worlds against one
-match world). Each row gives the model's structure (nv; contacts, constraint rows and
-entries of the dense constraint Jacobian nefc x nv, per world and per robot, with the
-rows by kind and, beside them, the contacts and rows C MuJoCo has after the run, only those
-that act; solver,
-iterations, line-search iterations, mass matrix dense or sparse), XLA's cost estimate of
-one step (FLOPs and bytes per robot; XLA counts each loop body once, so one solver
-iteration and one line-search iteration), the compiled program's kernels, and the run
-time per robot-step; ``vs_one_robot`` is the per-robot time over the one-robot scene's,
-same run. ``--variants`` picks the MJX options compared: ``default`` (the scenes as
-built), ``all_contacts`` (no ``mjx_contacts`` limit), ``dense_m`` (a dense mass matrix),
-``no_frictionloss`` (the joints' dry friction off: one constraint row per joint less; this
-one changes the physics, it only says what those rows cost).
+MJX settings) at the same number of robots: 8 one-robot worlds against one match world
+(``--per-robot 4096``: 4,096 against 512). Each row gives the model's structure (nv;
+contacts, constraint rows by kind and entries of the dense constraint Jacobian nefc x nv,
+per world and per robot; beside them the contacts and rows C MuJoCo has after the run,
+only those that act; solver, iterations, line-search iterations, mass matrix dense or
+sparse), XLA's cost estimate of one step (FLOPs and bytes per robot; XLA counts each loop
+body once, so one solver iteration and one line-search iteration), the compiled
+program's kernels, and the run time per robot-step; ``vs_one_robot`` is the per-robot
+time over the one-robot scene's, same run (every program timed once per round in turn,
+best of 5 rounds). ``--variants`` picks the MJX options compared: ``default`` (the scenes
+as built), ``all_contacts`` (no ``mjx_contacts`` limit), ``dense_m`` (a dense mass
+matrix), ``no_frictionloss`` (the joints' dry friction off: one constraint row per joint
+less; this one changes the physics, it only says what those rows cost).
 """
 
 from __future__ import annotations
@@ -52,6 +51,7 @@ import numpy as np
 from mujoco import mjx
 from mujoco import rollout as mj_rollout
 from mujoco.mjx._src import constraint, support
+from tqdm import tqdm
 
 from aibojax.benchmark import (
     batch_sizes,
@@ -226,10 +226,11 @@ def variant_scene(robots: int, settings: str, variant: str) -> Scene:
     return scene
 
 
-def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int, steps: int,
-                  repeats: int = 5) -> dict:
-    """Structure, XLA cost and run time per robot (the best of ``repeats`` runs) of ``steps``
-    MJX steps of ``worlds`` worlds of ``scene`` from the standing state, the ball rolling."""
+def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int,
+                  steps: int) -> tuple[dict, object, object]:
+    """Structure and XLA cost per robot of ``steps`` MJX steps of ``worlds`` worlds of
+    ``scene`` from the standing state, the ball rolling; with the compiled program and its
+    input for the timing."""
     mx = mjx.put_model(scene.model)
     qpos, qvel = rolling_ball(scene)
     data = mjx.make_data(mx).replace(qpos=jnp.asarray(qpos), qvel=jnp.asarray(qvel),
@@ -241,7 +242,6 @@ def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int, steps:
         return jax.lax.fori_loop(0, steps, lambda _, x: step(x), d).qpos
 
     compiled, compile_s = compile_aot(run, batched)
-    run_s, qpos_end = time_compiled(compiled, batched, repeats=repeats)
     cost = compiled.cost_analysis()
     cost = cost[0] if isinstance(cost, list) else cost  # one dict per device in older JAX
     m, n = scene.model, scene.num_robots
@@ -252,10 +252,11 @@ def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int, steps:
     c_data.qpos[:], c_data.qvel[:], c_data.ctrl[:] = qpos, qvel, scene.stand_ctrl
     mujoco.mj_step(m, c_data, nstep=steps)
     robots = worlds * n
-    return {
+    row = {
         "scene": f"{n} robot{'s' if n > 1 else ''}", "variant": variant, "settings": settings,
-        "worlds": worlds, "robots": robots, "nv": nv, "ncon": int(data._impl.contact.dist.size),
-        "nefc": nefc, "frictionloss_rows": frictionloss_rows, "limit_rows": limit_rows,
+        "worlds": worlds, "robots": robots, "steps": steps, "nv": nv,
+        "ncon": int(data._impl.contact.dist.size), "nefc": nefc,
+        "frictionloss_rows": frictionloss_rows, "limit_rows": limit_rows,
         "contact_rows": contact_rows, "c_ncon": int(c_data.ncon), "c_nefc": int(c_data.nefc),
         "efc_J_per_robot": nefc * nv // n,
         "solver": mujoco.mjtSolver(m.opt.solver).name[6:].lower(),
@@ -264,26 +265,35 @@ def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int, steps:
         "mflop_per_robot_step": cost.get("flops", 0.0) / robots / 1e6,
         "mbyte_per_robot_step": cost.get("bytes accessed", 0.0) / robots / 1e6,
         "kernels": hlo_op_counts(compiled.as_text())["ops"], "compile_s": compile_s,
-        "us_per_robot_step": 1e6 * run_s / (steps * robots),
-        "finite": bool(np.isfinite(np.asarray(qpos_end)).all()),
     }
+    return row, compiled, batched
 
 
-def per_robot_rows(robots: int, variants: list[str], steps: int) -> list[dict]:
+def per_robot_rows(robots: int, variants: list[str], steps: int, rounds: int = 5) -> list[dict]:
     """``per_robot_row`` of each scene of ``PER_ROBOT_SCENES`` and variant at ``robots``
-    robots in all, with the per-robot time as a ratio of the one-robot scene's default."""
-    rows = []
+    robots in all, then the run time per robot-step: the best of ``rounds`` rounds that
+    time every program once in turn (on a shared machine the load then weighs on all
+    alike), and as a ratio of the one-robot scene's default."""
+    built = []
     for n, settings in PER_ROBOT_SCENES:
         if robots % n:
             raise ValueError(f"--per-robot {robots}: must be a multiple of {n}")
         for variant in variants:
             if variant == "dense_m" and n == 1:
                 continue  # nv = 29: MJX's mass matrix is dense already
-            rows.append(per_robot_row(variant_scene(n, settings, variant), settings, variant,
-                                      robots // n, steps))
-            base = rows[0]["us_per_robot_step"]
-            rows[-1]["vs_one_robot"] = rows[-1]["us_per_robot_step"] / base
-            print_table(rows[-1:], PER_ROBOT_COLUMNS)
+            built.append(per_robot_row(variant_scene(n, settings, variant), settings,
+                                       variant, robots // n, steps))
+            print_table([built[-1][0]], PER_ROBOT_COLUMNS[:-3])
+    best = [float("inf")] * len(built)
+    for _ in tqdm(range(rounds), desc="timing rounds"):
+        for i, (_, compiled, batched) in enumerate(built):
+            run_s, qpos_end = time_compiled(compiled, batched, repeats=1)
+            best[i] = min(best[i], run_s)
+            built[i][0]["finite"] = bool(np.isfinite(np.asarray(qpos_end)).all())
+    rows = [row for row, _, _ in built]
+    for row, run_s in zip(rows, best, strict=True):
+        row["us_per_robot_step"] = 1e6 * run_s / (row["steps"] * row["robots"])
+        row["vs_one_robot"] = row["us_per_robot_step"] / rows[0]["us_per_robot_step"]
     return rows
 
 
