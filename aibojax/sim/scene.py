@@ -40,7 +40,7 @@ penetrating; a contact not kept has no force anyway as long as no more than that
 touch at once. The default, ``CONTACTS_PER_ROBOT`` per robot plus ``BALL_CONTACTS``, is
 above what was seen touching: at most 5 condim-3 contacts with 1 robot and 32 with 8,
 robots standing, pushed around by random joint targets or dropped on their sides and
-backs (C MuJoCo, 3 s each, 2026-12-16). With 8 robots it cuts the condim-3 contacts from
+backs (C MuJoCo, 6 s each, 2026-12-16). With 8 robots it cuts the condim-3 contacts from
 114 to 54 and the constraint rows from 758 to 518; with 1 robot from 30 to 12 and from
 164 to 92.
 
