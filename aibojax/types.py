@@ -162,7 +162,9 @@ class BeliefInput:
     time: () float32 s. pose: (3,) float32 field-frame (x, y, theta) from localization;
     pose_reliability: () float32 in [0, 1]. rel: (S, 2) float32 robot-frame positions
     of the ``aibojax.belief.model`` slots (S = 14); seen: (S,) bool; reliability: (S,)
-    float32 of each percept.
+    float32 of each percept. odometry: (3,) float32 (dx m, dy m, dtheta rad), the robot's
+    own motion since the last cycle in the robot frame of that cycle, or None where the
+    robot has none (then the world model takes the change of ``pose``).
     """
 
     time: jax.Array
@@ -171,6 +173,7 @@ class BeliefInput:
     rel: jax.Array
     seen: jax.Array
     reliability: jax.Array
+    odometry: jax.Array | None = None
 
 
 # --- -> decision -> motion ------------------------------------------------------------

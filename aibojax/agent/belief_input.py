@@ -5,6 +5,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from aibojax import field as fieldlib
 from aibojax.belief import model as wmlib
 from aibojax.types import BeliefInput, VisionPercepts
 
@@ -38,20 +39,38 @@ def opponent_slots(percepts: VisionPercepts, own_team: jax.Array):
     return rel, seen
 
 
+def goal_centre(posts: jax.Array, visible: jax.Array,
+                width: float = fieldlib.DEFAULT_FIELD.goal_width) -> jax.Array:
+    """(2,) robot-frame centre of a goal's mouth from its posts as the image shows them
+    (2, 2) m and which are whole (2,) bool: their midpoint, unless one post is cut by
+    the image border: then ``width / 2`` from the whole post toward the cut one (the
+    midpoint of a goal half in view lies off its centre by up to half its width)."""
+    span = posts[1] - posts[0]
+    length = jnp.linalg.norm(span)
+    u = span / jnp.maximum(length, 1e-6)
+    half = 0.5 * width * u
+    one = (visible[0] != visible[1]) & (length > 1e-3)
+    from_whole = jnp.where(visible[0], posts[0] + half, posts[1] - half)
+    return jnp.where(one, from_whole, posts.mean(0))
+
+
 def belief_input(percepts: VisionPercepts, time: jax.Array, pose: jax.Array,
                  pose_reliability: jax.Array, own_team: jax.Array,
-                 held: jax.Array | bool = False) -> BeliefInput:
+                 held: jax.Array | bool = False,
+                 odometry: jax.Array | None = None) -> BeliefInput:
     """One frame's ``BeliefInput``: ball, goals, beacons and opponents from the percepts
     (robot frame), the own pose (3,) from localization. Teammates come from messages
     only: vision sees a team colour, not which teammate it is. ``held`` () bool: the
     chin sensor feels the ball; then the ball is at ``HELD_BALL``, seen or not (with
-    the head lowered over it, the camera sees the ball only in part, or not at all)."""
+    the head lowered over it, the camera sees the ball only in part, or not at all).
+    ``odometry`` (3,): the robot's motion since the last frame (``BeliefInput.odometry``)."""
     lm = percepts.landmarks
     held = jnp.asarray(held, bool)
     ball = jnp.where(held, jnp.asarray(HELD_BALL, jnp.float32), percepts.ball.position[:2])
     opp_rel, opp_seen = opponent_slots(percepts, own_team)
     # The slots in order (ball, goals, beacons, teammates, opponents), built at once.
-    rel = jnp.concatenate([ball[None], lm.goals, lm.beacons,
+    goals = jax.vmap(goal_centre)(lm.posts, lm.post_visible)
+    rel = jnp.concatenate([ball[None], goals, lm.beacons,
                            jnp.zeros((wmlib.NUM_MATES, 2)), opp_rel]).astype(jnp.float32)
     seen = jnp.concatenate([(percepts.ball.found | held)[None], lm.goals_found,
                             lm.beacons_found, jnp.zeros(wmlib.NUM_MATES, bool), opp_seen])
@@ -60,4 +79,4 @@ def belief_input(percepts: VisionPercepts, time: jax.Array, pose: jax.Array,
     rel = jnp.where(finite[:, None], rel, 0.0)
     return BeliefInput(time=jnp.asarray(time, jnp.float32), pose=pose,
                        pose_reliability=pose_reliability, rel=rel, seen=seen,
-                       reliability=_reliability(rel))
+                       reliability=_reliability(rel), odometry=odometry)

@@ -170,7 +170,7 @@ class Agent:
             lost, 0.0, jnp.clip(1.0 - jnp.max(spread[:2]) / cfg.lost_spread, 0.0, 1.0))
 
         seen = belief_input(percepts, game.time, pose, pose_reliability, state.team,
-                            sensors.chin & ok)
+                            sensors.chin & ok, sensors.odometry)
         seen = seen.replace(seen=seen.seen & ok)
         belief = self.player.sense(state.belief, seen, sensors.inbox)
         command = self.player.decide(state.strategy, belief, game)

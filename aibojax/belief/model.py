@@ -15,6 +15,12 @@ its reliability is positive. Percepts (relative) are converted to the field fram
 the robot's own pose; message positions (absolute) are converted to the robot frame the
 same way. A fresh percept always replaces a slot; a message replaces it when its decayed
 reliability (times ``MESSAGE_BELIEF``) beats the slot's.
+
+Besides the slots, the world model remembers where each goal was last seen in the robot
+frame (``goal_seen``), moved by the robot's own odometry since: a kick aimed by it does
+not depend on the pose estimate's heading (``seen_goal``). Leg odometry's heading drifts
+about 7 degrees a second (median, C MuJoCo closed loop), so the memory is worth more than
+a pose estimate's heading only for a second or two.
 """
 
 from __future__ import annotations
@@ -55,6 +61,8 @@ class WorldModel:
     position fixed (goals, beacons).
     mate_role: (3,) int32 last reported role; mate_holds_ball: (3,) bool;
     mate_dead: (3,) bool, from the link tracker.
+    goal_seen: (2, 2) float32 robot frame, m: each goal's centre (yellow, sky-blue) where
+    it was last seen (at ``last_update[GOALS]``), moved by the odometry since.
     """
 
     time: jax.Array
@@ -70,6 +78,7 @@ class WorldModel:
     mate_role: jax.Array
     mate_holds_ball: jax.Array
     mate_dead: jax.Array
+    goal_seen: jax.Array
 
 
 def to_field(pose: jax.Array, rel: jax.Array) -> jax.Array:
@@ -115,7 +124,23 @@ def init_world_model(
         mate_role=jnp.zeros(NUM_MATES, jnp.int32),
         mate_holds_ball=jnp.zeros(NUM_MATES, bool),
         mate_dead=jnp.zeros(NUM_MATES, bool),
+        goal_seen=jnp.zeros((2, 2), jnp.float32),
     )
+
+
+def motion_between(pose_before: jax.Array, pose_after: jax.Array) -> jax.Array:
+    """(3,) the motion (dx, dy, dtheta) from one field pose (3,) to another, in the
+    robot frame of the first (the odometry that would take one to the other)."""
+    d = to_robot(pose_before, pose_after[:2])
+    turn = (pose_after[2] - pose_before[2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
+    return jnp.concatenate([d, turn[None]])
+
+
+def seen_goal(wm: WorldModel, goal: jax.Array, max_age: float) -> tuple[jax.Array, jax.Array]:
+    """Where goal ``goal`` () int32 (0 yellow, 1 sky-blue) was seen: (robot-frame
+    position (2,) m carried by odometry, () bool seen within ``max_age`` s)."""
+    age = wm.time - wm.last_update[GOALS][goal]
+    return wm.goal_seen[goal], age <= max_age
 
 
 def decayed(r0: jax.Array, age: jax.Array, forget_s: jax.Array) -> jax.Array:
@@ -190,6 +215,12 @@ def integrate(wm: WorldModel, percepts: BeliefInput, inbox: Inbox) -> WorldModel
     rel = jnp.where(percepts.seen[:, None], percepts.rel, to_robot(pose, absolute))
     m = inbox.messages
     heard = inbox.received & ~inbox.mate_dead
+    odometry = (motion_between(wm.pose, pose) if percepts.odometry is None
+                else percepts.odometry)
+    # A point fixed on the field, seen at p before the robot moved by (d, dtheta) in its
+    # own frame, lies at R(-dtheta) (p - d) after: ``to_robot`` with the motion as pose.
+    goal_seen = jnp.where(percepts.seen[GOALS][:, None], percepts.rel[GOALS],
+                          to_robot(odometry, wm.goal_seen))
     return wm.replace(
         time=t,
         pose=pose,
@@ -203,4 +234,5 @@ def integrate(wm: WorldModel, percepts: BeliefInput, inbox: Inbox) -> WorldModel
         mate_role=jnp.where(heard, m.role, wm.mate_role),
         mate_holds_ball=jnp.where(heard, m.holds_ball, wm.mate_holds_ball & ~inbox.mate_dead),
         mate_dead=inbox.mate_dead,
+        goal_seen=goal_seen,
     )

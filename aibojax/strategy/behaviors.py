@@ -265,11 +265,54 @@ LOOK_UP_RANGE = 0.5  # m, ball distance within which the robot looks up before k
 GOAL_FRESH = 3.0  # s
 
 
+# The kick is aimed at the goal where the robot last saw it, carried on odometry
+# (``belief.model.seen_goal``), while that sighting is at most ``GOAL_MEMORY_S`` old: in
+# the closed loop (C MuJoCo, PLPDL, 95 kicks) a goal bearing carried 1 s on leg odometry
+# was off by 7 degrees (median; 22 at the 90th percentile), the pose estimate's heading
+# by 9 (38); carried 2 s, 11 (35) against 9 (39). A kicker on its spot whose attacked
+# goal is older than that looks up for it before it kicks, and kicks only on a ball
+# seen within ``BALL_FRESH`` s (while it looked up, the ball was carried by the pose).
+GOAL_MEMORY_S = 1.5  # s
+BALL_FRESH = 0.3  # s
+
+
 def needs_goal_look(ball_dist: jax.Array, ball_speed: jax.Array, goal_age: jax.Array
                     ) -> jax.Array:
     """() bool: a robot about to kick should look for the goal first. ball_dist () m,
     ball_speed () m/s, goal_age () s since it last saw the goal it attacks."""
     return (ball_dist < LOOK_UP_RANGE) & (ball_speed < STILL_BALL) & (goal_age > GOAL_FRESH)
+
+
+# A ball beside the goal near its line sees the goal mouth under a narrow angle: a shot
+# from there must hold a few degrees, and a kick off by more sends the ball over the goal
+# line, out (put back 1 m toward the own goal). So a ball within ``BESIDE_DEPTH`` of the
+# goal line, wider than the mouth and seeing it under less than ``MIN_MOUTH``, is kicked
+# instead toward the point ``SETUP_DEPTH`` in front of the goal's centre: the kick rolls
+# it 1.5-1.9 m across the front of the goal, to where the mouth is wide for the next.
+BESIDE_DEPTH = 0.6  # m
+MIN_MOUTH = jnp.deg2rad(25.0)  # rad
+SETUP_DEPTH = 0.7  # m
+
+
+def mouth_angle(ball_team: jax.Array, half_length: float, goal_width: float) -> jax.Array:
+    """() rad, the angle under which a team-frame point (2,) sees the opponent goal's
+    mouth (between its posts at x = ``half_length``, y = +-``goal_width`` / 2)."""
+    posts = jnp.asarray([[half_length, goal_width / 2], [half_length, -goal_width / 2]])
+    a, b = posts[0] - ball_team, posts[1] - ball_team
+    return jnp.abs(jnp.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))
+
+
+def beside_goal(ball_team: jax.Array, half_length: float, goal_width: float) -> jax.Array:
+    """() bool: a team-frame ball (2,) beside the opponent goal near its line, where it
+    is set up in front of the goal rather than shot (see ``MIN_MOUTH``)."""
+    near_line = ball_team[0] > half_length - BESIDE_DEPTH
+    wide = jnp.abs(ball_team[1]) > goal_width / 2
+    return near_line & wide & (mouth_angle(ball_team, half_length, goal_width) < MIN_MOUTH)
+
+
+def setup_point(half_length: float) -> jax.Array:
+    """(2,) team-frame point a ball beside the goal is kicked toward."""
+    return jnp.asarray([half_length - SETUP_DEPTH, 0.0], jnp.float32)
 
 
 class KickApproach(NamedTuple):

@@ -223,6 +223,29 @@ def walk_choice(sit: Situation, wm: wmlib.WorldModel, i_grab: jax.Array, looking
     return bh.choose_walk([dribble, grab, look, slot_walk], choice)
 
 
+def kick_approach(sit: Situation, wm: wmlib.WorldModel, ball_speed: jax.Array,
+                  half_length: float, goal_width: float) -> tuple[bh.KickApproach, jax.Array]:
+    """The approach-and-kick toward its aim, and whether the kicker should look up for
+    the goal before it fires (() bool).
+
+    The aim: a ball beside the goal (``behaviors.beside_goal``) goes to the set-up point
+    in front of it (placed by the pose estimate); any other at the attacked goal where the
+    robot saw it within ``behaviors.GOAL_MEMORY_S`` (carried on odometry), else where the
+    pose estimate puts it. A kick at the goal waits for a fresh sighting of it (the
+    kicker looks up) and for a ball seen within ``behaviors.BALL_FRESH``.
+    """
+    beside = bh.beside_goal(sit.ball_team, half_length, goal_width)
+    seen_rel, fresh = wmlib.seen_goal(wm, (sit.sign > 0).astype(jnp.int32), bh.GOAL_MEMORY_S)
+    setup_rel = wmlib.to_robot(wm.pose, sit.sign * bh.setup_point(half_length))
+    aim = jnp.where(beside, setup_rel, jnp.where(fresh, seen_rel, sit.goal_rel))
+    approach = bh.approach_kick(sit.ball_rel, aim, ball_speed)
+    ready = approach.kick != bh.NO_KICK
+    glance = ready & ~beside & ~fresh
+    ball_fresh = wm.time - wm.last_update[wmlib.BALL] <= bh.BALL_FRESH
+    fire = ready & ~glance & ball_fresh
+    return approach._replace(kick=jnp.where(fire, approach.kick, bh.NO_KICK)), glance
+
+
 def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
                         field: fieldlib.Field = fieldlib.DEFAULT_FIELD,
                         walk_speed: float = 0.3, ball_decel: float = 0.6,
@@ -257,11 +280,11 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
                                          goal_width)
         looking = ~sit.ball_ok & ~sit.holding
         ball_speed = jnp.linalg.norm(sit.ball_vel)
-        approach = bh.approach_kick(sit.ball_rel, sit.goal_rel, ball_speed)
+        approach, glance = kick_approach(sit, wm, ball_speed, half_length, goal_width)
         # The kicker first looks for the goal it attacks when it has not seen it lately.
         goal_slot = wmlib.GOALS.start + (sit.sign > 0).astype(jnp.int32)
-        look_up = params.approach_kick & i_grab & bh.needs_goal_look(
-            sit.ball_dist, ball_speed, wm.time - wm.last_update[goal_slot])
+        look_up = params.approach_kick & i_grab & (glance | bh.needs_goal_look(
+            sit.ball_dist, ball_speed, wm.time - wm.last_update[goal_slot]))
         kicks_now = params.approach_kick & i_grab & ~look_up
         kick = jnp.where(kicks_now, approach.kick, kick)
         kick_angle = jnp.where(kicks_now, approach.angle, kick_angle)
