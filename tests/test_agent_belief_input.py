@@ -25,14 +25,15 @@ def _random_percepts(rng: np.random.Generator, obstacles: int = 8) -> VisionPerc
     def flags(*shape):
         return rng.random(shape) < 0.5
 
-    goals = xy(2)
-    goals[rng.random(2) < 0.2] = np.nan  # a glitch: never seen
+    goals, posts = xy(2), xy(2, 2)
+    glitch = rng.random(2) < 0.2  # a glitch: never seen
+    goals[glitch], posts[glitch] = np.nan, np.nan
     left = np.round(xy(obstacles), 1)  # coarse, so that some distances tie
     return VisionPercepts(
         ball=BallPercept(found=flags()[()], position=rng.uniform(-2, 2, 3).astype(np.float32),
                          centre=np.zeros(2, np.float32), radius=np.float32(5.0),
                          range_from_size=np.float32(1.0)),
-        landmarks=LandmarkPercepts(goals_found=flags(2), goals=goals, posts=xy(2, 2),
+        landmarks=LandmarkPercepts(goals_found=flags(2), goals=goals, posts=posts,
                                    post_visible=flags(2, 2), beacons_found=flags(4),
                                    beacons=xy(4)),
         obstacles=ObstaclePercepts(valid=flags(obstacles), left=left, right=left,
@@ -46,13 +47,25 @@ def _random_percepts(rng: np.random.Generator, obstacles: int = 8) -> VisionPerc
     )
 
 
+def _goal_centre(posts: np.ndarray, whole: np.ndarray, width: float = 0.8) -> np.ndarray:
+    """A goal's centre from its posts: half the goal's width from the only whole post
+    toward the other, else their midpoint."""
+    span = np.linalg.norm(posts[1] - posts[0])
+    if whole[0] != whole[1] and span > 1e-3:
+        near, far = (posts[0], posts[1]) if whole[0] else (posts[1], posts[0])
+        return near + 0.5 * width * (far - near) / span
+    return posts.mean(0)
+
+
 def _reference(per: VisionPercepts, team: int, held: bool):
     """(rel (14, 2), seen (14,)) in float64, the slots filled one by one."""
     rel, seen = np.zeros((wmlib.NUM_SLOTS, 2)), np.zeros(wmlib.NUM_SLOTS, bool)
     rel[wmlib.BALL] = HELD_BALL if held else per.ball.position[:2]
     seen[wmlib.BALL] = per.ball.found or held
     lm = per.landmarks
-    rel[wmlib.GOALS], seen[wmlib.GOALS] = lm.goals, lm.goals_found
+    rel[wmlib.GOALS] = [_goal_centre(p, v) for p, v in zip(lm.posts, lm.post_visible,
+                                                            strict=True)]
+    seen[wmlib.GOALS] = lm.goals_found
     rel[wmlib.BEACONS], seen[wmlib.BEACONS] = lm.beacons, lm.beacons_found
     ob = per.obstacles
     centre = 0.5 * (ob.left + ob.right)
@@ -80,3 +93,19 @@ def test_belief_input_slots_match_a_numpy_reference():
         want = 0.9 * (1 - 0.5 * np.clip(np.linalg.norm(rel, axis=-1) / 4.0, 0, 1))
         np.testing.assert_allclose(np.asarray(got.reliability[b])[seen], want[seen], atol=1e-6)
     assert np.any(np.asarray(got.seen)[:, wmlib.OPPONENTS].sum(1) >= 2)
+
+
+def test_goal_centre_from_one_whole_post_is_half_a_goal_width_along_the_goal():
+    """A goal seen in part (one post cut by the image border) is centred half its width
+    from the whole post, toward the cut one (the goal along the line of its posts)."""
+    from aibojax.agent.belief_input import goal_centre
+
+    left, right = np.array([2.0, 0.4]), np.array([2.0, -0.4])  # a goal 2 m ahead
+    cut = np.array([2.0, 0.1])  # where the image border cuts it
+    got = [np.asarray(goal_centre(jnp.asarray(np.stack(p), jnp.float32), jnp.asarray(v)))
+           for p, v in [((left, cut), (True, False)), ((cut, right), (False, True)),
+                        ((left, right), (True, True)), ((left, cut), (False, False))]]
+    np.testing.assert_allclose(got[0], [2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(got[1], [2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(got[2], [2.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(got[3], [2.0, 0.25], atol=1e-6)  # no whole post: midpoint

@@ -108,3 +108,41 @@ def test_integrate_vmaps_over_robots():
     out = jax.jit(jax.vmap(wmlib.integrate))(wms, per, inb)
     chex.assert_shape(out.abs, (4, wmlib.NUM_SLOTS, 2))
     chex.assert_tree_all_finite(out)
+
+
+def _rot(a):
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+
+def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
+    """A goal seen once stays, in the robot frame, where a point fixed on the field is as
+    the robot moves by its odometry (NumPy: the motion chained in the field frame); with
+    no odometry it follows the pose estimate's change. ``seen_goal`` is fresh for
+    ``max_age`` s after the sighting."""
+    rng = np.random.default_rng(3)
+    step = jax.jit(wmlib.integrate)
+    seen_rel = np.array([2.0, 0.5])
+    first = _percepts(1.0, [0.3, -0.2, 0.4])
+    first = first.replace(rel=first.rel.at[wmlib.GOALS.start + 1].set(jnp.asarray(seen_rel)),
+                          seen=first.seen.at[wmlib.GOALS.start + 1].set(True),
+                          odometry=jnp.zeros(3))
+    wm0 = step(wmlib.init_world_model(), first, _inbox())
+    pose, goal_world = np.zeros(3), seen_rel  # frame of the sighting
+    wm, t = wm0, 1.0
+    for _ in range(20):
+        odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
+        pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
+        t += 1.0 / 30.0
+        per = _percepts(t, rng.normal(size=3)).replace(odometry=jnp.asarray(odo, jnp.float32))
+        wm = step(wm, per, _inbox())
+    want = _rot(pose[2]).T @ (goal_world - pose[:2])
+    rel, fresh = wmlib.seen_goal(wm, jnp.int32(1), 1.0)
+    np.testing.assert_allclose(np.asarray(rel), want, atol=1e-4)
+    assert bool(fresh) and not bool(wmlib.seen_goal(wm, jnp.int32(1), 0.5)[1])
+    assert not bool(wmlib.seen_goal(wm, jnp.int32(0), 100.0)[1])  # yellow never seen
+    # Without odometry: the change of the pose estimate, from the sighting's pose.
+    later = np.array([1.1, 0.4, -0.8])
+    wm = jax.jit(wmlib.integrate)(wm0, _percepts(1.5, later), _inbox())
+    field_xy = np.array([0.3, -0.2]) + _rot(0.4) @ seen_rel
+    np.testing.assert_allclose(np.asarray(wm.goal_seen[1]),
+                               _rot(later[2]).T @ (field_xy - later[:2]), atol=1e-5)

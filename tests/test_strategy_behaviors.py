@@ -177,7 +177,7 @@ def _pose_after(target_rel, turn):
 @pytest.mark.parametrize("seed", range(6))
 def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(seed):
     """The approach's end point (a robot already behind the ball walks straight to it,
-    turning by the remaining aim) has the ball at the chosen kick's spot, and the kick's
+    turning by the remaining aim) has the ball at the forward kick's spot, and the kick's
     direction from there passes through the goal centre (NumPy geometry)."""
     rng = np.random.default_rng(seed)
     approach = jax.jit(bh.approach_kick)
@@ -187,12 +187,10 @@ def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(s
     a = np.arctan2(ball[1], ball[0]) + rng.uniform(-0.5, 0.5)
     goal = ball + rng.uniform(1.0, 2.0) * np.array([np.cos(a), np.sin(a)], np.float32)
     out = approach(jnp.asarray(ball), jnp.asarray(goal), jnp.float32(0.0))
-    assert int(out.kick) == bh.NO_KICK  # far from the spot: still walking
+    # far from the spot: still walking
     shot = np.arctan2(*(goal - ball)[::-1])
-    pick = int(np.argmin(np.abs(np.asarray(bh.KICK_ANGLE[:3]) - shot)))
-    spot = np.asarray(bh.KICK_SPOT)[pick]
-    angle = float(bh.KICK_ANGLE[pick])
-    assert float(out.angle) == pytest.approx(angle)
+    spot, angle = np.asarray(bh.KICK_SPOT), 0.0  # the forward kick
+    assert int(out.kick) == bh.NO_KICK and float(out.angle) == angle
     # The robot at the spot, turned so the kick points along the shot:
     turn = shot - angle
     c, s = np.cos(turn), np.sin(turn)
@@ -211,11 +209,11 @@ def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(s
 
 def test_approach_kick_fires_only_on_the_spot_and_walks_around_a_ball_behind():
     approach = jax.jit(bh.approach_kick)
-    spot = np.asarray(bh.KICK_SPOT[bh.STRAIGHT])
+    spot = np.asarray(bh.KICK_SPOT)
     goal = spot + np.array([2.0, 0.0], np.float32)
     on = approach(jnp.asarray(spot), jnp.asarray(goal), jnp.float32(0.0))
     assert int(on.kick) == bh.STRAIGHT and float(on.walk.speed) < 1e-4
-    tol = np.asarray(bh.SPOT_TOLERANCE[bh.STRAIGHT])
+    tol = np.asarray(bh.SPOT_TOLERANCE)
     for off in ([1.5 * tol[0], 0.0], [0.0, 1.5 * tol[1]], [0.0, -1.5 * tol[1]]):
         ball = spot + np.asarray(off, np.float32)
         assert int(approach(jnp.asarray(ball), jnp.asarray(goal), jnp.float32(0.0)).kick) == -1
@@ -233,7 +231,7 @@ def test_approach_kick_fires_only_on_the_spot_and_walks_around_a_ball_behind():
 
 def test_approach_kick_player_kicks_instead_of_grabbing():
     kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
-    spot = np.asarray(bh.KICK_SPOT[bh.STRAIGHT])
+    spot = np.asarray(bh.KICK_SPOT)
     pose = np.array([1.0, -spot[1], 0.0])
     goal = np.array([2.7, 0.0]) - pose[:2]
     near = _decide(kicker, _world(pose, spot, goal_rel=goal), _game(index=3))
@@ -252,6 +250,98 @@ def test_approach_kick_player_kicks_instead_of_grabbing():
     grabber = _decide(pl.named_strategy("all_attack"), _world([1.0, -spot[1], 0.0], spot),
                       _game(index=3))
     assert int(grabber.kick) == bh.NO_KICK and float(grabber.speed) > 0  # walks in to grab
+
+
+def test_mouth_angle_and_beside_goal():
+    """The angle under which a point sees the goal mouth against the law of cosines; a
+    ball beside the goal near its line is set up, one in front of it or farther out is
+    shot."""
+    rng = np.random.default_rng(5)
+    hl, gw = 2.7, 0.8
+    for p in rng.uniform([0.0, -1.8], [2.65, 1.8], (20, 2)):
+        a = np.hypot(hl - p[0], gw / 2 - p[1])
+        b = np.hypot(hl - p[0], -gw / 2 - p[1])
+        want = np.arccos((a * a + b * b - gw * gw) / (2 * a * b))
+        got = float(bh.mouth_angle(jnp.asarray(p, jnp.float32), hl, gw))
+        assert got == pytest.approx(want, abs=1e-5)
+    beside = jax.jit(bh.beside_goal, static_argnums=(1, 2))
+    for xy, want in [((2.6, 0.8), True), ((2.5, -0.9), True), ((2.6, 0.6), True),
+                     ((2.6, 0.2), False), ((2.6, 0.5), False), ((2.0, 0.8), False),
+                     ((0.0, 1.5), False)]:
+        assert bool(beside(jnp.asarray(xy, jnp.float32), hl, gw)) == want, xy
+
+
+def _on_spot_pose(ball_xy, aim_xy):
+    """(3,) the field pose from which the forward kick sends a ball at ``ball_xy`` toward
+    ``aim_xy``: facing along the ball-to-aim line, the ball at ``KICK_SPOT``."""
+    d = np.asarray(aim_xy) - np.asarray(ball_xy)
+    heading = np.arctan2(d[1], d[0])
+    c, s = np.cos(heading), np.sin(heading)
+    xy = np.asarray(ball_xy) - np.array([[c, -s], [s, c]]) @ np.asarray(bh.KICK_SPOT)
+    return np.r_[xy, heading]
+
+
+def _with_frame(wm, t, odometry=(0.0, 0.0, 0.0)):
+    """``wm`` after a frame at ``t`` that saw nothing (the robot moved by ``odometry``)."""
+    per = BeliefInput(time=jnp.float32(t), pose=wm.pose, pose_reliability=jnp.float32(0.8),
+                      rel=jnp.zeros((wmlib.NUM_SLOTS, 2)), seen=jnp.zeros(wmlib.NUM_SLOTS, bool),
+                      reliability=jnp.full(wmlib.NUM_SLOTS, 0.9),
+                      odometry=jnp.asarray(odometry, jnp.float32))
+    msgs = jax.tree.map(lambda x: jnp.stack([x] * 3), empty_message())
+    inbox = Inbox(messages=msgs, received=jnp.zeros(3, bool), mate_dead=jnp.zeros(3, bool))
+    return jax.jit(wmlib.integrate)(wm, per, inbox)
+
+
+def test_kicker_aims_by_the_goal_it_saw_not_by_its_heading():
+    """On the spot for the goal as it was seen, with the pose estimate's heading 30 degrees
+    off, the robot kicks while the sighting is fresh; on the spot by its pose alone (the
+    goal seen long ago) it looks up for the goal first; and it fires only on a ball seen
+    within ``BALL_FRESH``."""
+    kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
+    true = _on_spot_pose([1.5, 0.3], [2.7, 0.0])
+    spot = np.asarray(bh.KICK_SPOT)
+    goal_seen = np.asarray(wmlib.to_robot(jnp.asarray(true, jnp.float32),
+                                          jnp.asarray([2.7, 0.0])))
+    off = true + np.array([0.0, 0.0, np.deg2rad(30.0)])
+    fresh = _decide(kicker, _world(off, spot, goal_rel=goal_seen), _game(index=3))
+    assert int(fresh.kick) == bh.STRAIGHT
+    # The sighting 2 s old: by the pose alone the goal is 30 degrees off, so it turns.
+    sky = wmlib.GOALS.start + 1
+
+    def seen_at(wm, t):
+        return wm.replace(last_update=wm.last_update.at[sky].set(t))
+
+    turning = _decide(kicker, seen_at(_world(off, spot, goal_rel=goal_seen), 3.0),
+                      _game(index=3))
+    assert int(turning.kick) == bh.NO_KICK and float(turning.turn) < 0
+    # On the spot by a right pose, the goal seen 2 s ago: it looks up before it kicks.
+    look = _decide(kicker, seen_at(_world(true, spot, goal_rel=goal_seen), 3.0),
+                   _game(index=3))
+    assert int(look.kick) == bh.NO_KICK and bool(look.looking) and float(look.speed) == 0.0
+    # A ball last seen 0.4 s ago (the head was up): no kick yet, and no look up.
+    waited = _decide(kicker, _with_frame(_world(true, spot, goal_rel=goal_seen), 5.4),
+                     _game(index=3, t=5.4))
+    assert int(waited.kick) == bh.NO_KICK and not bool(waited.looking)
+
+
+def test_kicker_sets_up_a_ball_beside_the_goal():
+    """A ball beside the goal near its line is kicked toward the set-up point in front of
+    the goal (the robot on the spot for that kick fires, though the goal is 40 degrees
+    off its heading); the same placement in front of the goal waits to turn to it."""
+    kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
+    spot = np.asarray(bh.KICK_SPOT)
+    ball = np.array([2.6, 0.8])
+    setup = np.asarray(bh.setup_point(2.7))
+    pose = _on_spot_pose(ball, setup)
+    goal = np.asarray(wmlib.to_robot(jnp.asarray(pose, jnp.float32), jnp.asarray([2.7, 0.0])))
+    assert abs(np.degrees(np.arctan2(goal[1], goal[0]))) > 30
+    cmd = _decide(kicker, _world(pose, spot, goal_rel=goal), _game(index=3))
+    assert int(cmd.kick) == bh.STRAIGHT
+    # Ball in front of the goal, the robot placed alike relative to it: no kick.
+    front = pose + np.r_[np.array([2.2, 0.0]) - ball, 0.0]
+    goal = np.asarray(wmlib.to_robot(jnp.asarray(front, jnp.float32), jnp.asarray([2.7, 0.0])))
+    cmd = _decide(kicker, _world(front, spot, goal_rel=goal), _game(index=3))
+    assert int(cmd.kick) == bh.NO_KICK
 
 
 def test_team_positions_in_team_order():

@@ -228,17 +228,18 @@ def grab_approach(robot_xy, ball_xy, ball_vel, goal_xy, robot_speed: float, dece
     return jnp.where(far, meet - behind * u, meet)
 
 
-# Approach-and-kick: the kicks the striker plays from a standing approach, where each
-# wants the ball in the robot frame (m) and how far off it may lie (m, along and across
-# the heading). From a C MuJoCo sweep of the learned kicks (calibrated servos, ball
-# offsets on a 5 mm grid about the skills' ready positions): the forward kick turns the
-# ball about 18 degrees per cm the ball lies off across (straight at y = 0.097 m; 2 cm
-# off, 30 degrees) and rolls it 1.5-1.9 m for x = 0.14-0.18 m; the side kicks hold
-# +-45 +-4 degrees over +-1 cm across and roll 1.6-1.9 m for x = 0.10-0.12 m, under
-# 1.3 m beyond x = 0.13 m.
-APPROACH_KICKS = jnp.asarray([STRAIGHT, LEFT, RIGHT], jnp.int32)
-KICK_SPOT = jnp.asarray([[0.15, 0.097], [0.11, 0.13], [0.11, -0.13]], jnp.float32)
-SPOT_TOLERANCE = jnp.asarray([[0.02, 0.008], [0.012, 0.012], [0.012, 0.012]], jnp.float32)
+# Approach-and-kick: the striker's kick from a standing approach is the forward kick,
+# where it wants the ball in the robot frame (m) and how far off it may lie (m, along and
+# across the heading). From a C MuJoCo sweep of the learned kicks (calibrated servos, ball
+# offsets on a 5 mm grid about the skill's ready position): it turns the ball about 18
+# degrees per cm the ball lies off across (straight at y = 0.097 m; 2 cm off, 30
+# degrees) and rolls it 1.5-1.9 m for x = 0.14-0.18 m. The side kicks held 45 +- 4
+# degrees in that sweep, from a robot standing still; fired at the end of the walking
+# approach in the closed loop they did not (41 side kicks of the striker runs, C MuJoCo:
+# the ball moved a median 0.3 m, 40 degrees off the kick's direction, one moved over
+# 0.5 m within 20 degrees of it; of 63 forward kicks 52 did, median 8 degrees off).
+KICK_SPOT = jnp.asarray([0.15, 0.097], jnp.float32)
+SPOT_TOLERANCE = jnp.asarray([0.02, 0.008], jnp.float32)
 AIM_TOLERANCE = jnp.deg2rad(12.0)  # rad, heading error at which the kick still fires
 STANDOFF = 0.25  # m behind the spot a robot not yet behind the ball walks to first
 STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave the spot)
@@ -317,8 +318,8 @@ def setup_point(half_length: float) -> jax.Array:
 
 class KickApproach(NamedTuple):
     """The striker's approach-and-kick (scalars): the walk, the kick to fire now
-    (``NO_KICK`` while still approaching), its angle (rad, robot frame) and the spot
-    error (2,) m of the ball in the robot frame."""
+    (``STRAIGHT``, or ``NO_KICK`` while still approaching), its angle (rad, robot frame)
+    and the spot error (2,) m of the ball in the robot frame."""
 
     walk: Walk
     kick: jax.Array
@@ -343,26 +344,21 @@ def _approach_walk(target: jax.Array, aim: jax.Array) -> Walk:
 
 def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Array
                   ) -> KickApproach:
-    """Walk to the point from which a kick sends the ball at the goal, and kick there.
+    """Walk to the point from which the forward kick sends the ball at ``goal_rel``, and
+    kick there.
 
-    ball_rel, goal_rel: (2,) robot frame, m; ball_speed () m/s. The kick is the one whose
-    direction (0 or +-45 degrees) is nearest the ball-to-goal direction, so the robot
-    turns at most 22.5 degrees. Its spot: the robot pose, turned by the remaining angle,
-    that has the ball at the kick's ``KICK_SPOT``. A robot not behind the spot (within a
-    45-degree cone behind it, along the shot) walks first to ``STANDOFF`` behind it,
-    passing beside the ball rather than through it. The kick fires when the ball is
-    within ``SPOT_TOLERANCE`` of its spot, the aim within ``AIM_TOLERANCE`` and the ball
-    slower than ``STILL_BALL``.
+    ball_rel, goal_rel: (2,) robot frame, m; ball_speed () m/s. The kick's spot: the
+    robot pose, turned to face along the ball-to-goal line, that has the ball at
+    ``KICK_SPOT``. A robot not behind the spot (within a 45-degree cone behind it, along
+    the shot) walks first to ``STANDOFF`` behind it, passing beside the ball rather than
+    through it. The kick fires when the ball is within ``SPOT_TOLERANCE`` of its spot,
+    the aim within ``AIM_TOLERANCE`` and the ball slower than ``STILL_BALL``.
     """
     to_goal = goal_rel - ball_rel
-    shot = jnp.arctan2(to_goal[1], to_goal[0])
-    pick = jnp.where(jnp.abs(shot) <= jnp.pi / 8, 0, jnp.where(shot > 0, 1, 2))
-    kick, spot, tolerance = APPROACH_KICKS[pick], KICK_SPOT[pick], SPOT_TOLERANCE[pick]
-    aim = wrap_angle(shot - KICK_ANGLE[kick])  # the robot's turn still needed
+    shot = jnp.arctan2(to_goal[1], to_goal[0])  # also the robot's turn still needed
     # Kick frame: origin at the ball, x along the shot.
-    to_kick = _rot(-shot)
-    robot_k = to_kick @ -ball_rel
-    spot_k = _rot(KICK_ANGLE[kick]).T @ -spot
+    robot_k = _rot(-shot) @ -ball_rel
+    spot_k = -KICK_SPOT
     offset = robot_k - spot_k
     behind = -offset[0] >= jnp.abs(offset[1]) - 0.03
     side = jnp.where(robot_k[1] >= 0, 1.0, -1.0)
@@ -371,9 +367,9 @@ def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Arra
                           jnp.where(beside, side * 0.3, spot_k[1])])
     target_k = jnp.where(behind, spot_k, waypoint)
     target = ball_rel + _rot(shot) @ target_k
-    walk = _approach_walk(target, aim)
-    error = ball_rel - spot
-    ready = (jnp.all(jnp.abs(error) <= tolerance) & (jnp.abs(aim) <= AIM_TOLERANCE)
+    walk = _approach_walk(target, shot)
+    error = ball_rel - KICK_SPOT
+    ready = (jnp.all(jnp.abs(error) <= SPOT_TOLERANCE) & (jnp.abs(shot) <= AIM_TOLERANCE)
              & (ball_speed < STILL_BALL))
-    return KickApproach(walk, jnp.where(ready, kick, NO_KICK).astype(jnp.int32),
-                        KICK_ANGLE[kick], error)
+    return KickApproach(walk, jnp.where(ready, STRAIGHT, NO_KICK).astype(jnp.int32),
+                        KICK_ANGLE[STRAIGHT], error)
