@@ -39,19 +39,23 @@ def opponent_slots(percepts: VisionPercepts, own_team: jax.Array):
     return rel, seen
 
 
-def goal_centre(posts: jax.Array, visible: jax.Array,
-                width: float = fieldlib.DEFAULT_FIELD.goal_width) -> jax.Array:
-    """(2,) robot-frame centre of a goal's mouth from its posts as the image shows them
-    (2, 2) m and which are whole (2,) bool: their midpoint, unless one post is cut by
-    the image border: then ``width / 2`` from the whole post toward the cut one (the
-    midpoint of a goal half in view lies off its centre by up to half its width)."""
-    span = posts[1] - posts[0]
-    length = jnp.linalg.norm(span)
-    u = span / jnp.maximum(length, 1e-6)
-    half = 0.5 * width * u
-    one = (visible[0] != visible[1]) & (length > 1e-3)
-    from_whole = jnp.where(visible[0], posts[0] + half, posts[1] - half)
-    return jnp.where(one, from_whole, posts.mean(0))
+def goal_centre(posts: jax.Array, whole: jax.Array, goal_line: jax.Array,
+                width: float = fieldlib.DEFAULT_FIELD.goal_width) -> tuple[jax.Array, jax.Array]:
+    """A goal's mouth centre (2,) robot frame, m, from its posts as the image shows them
+    (2, 2) (left first) and which are whole (2,) bool, and whether it is measured ()
+    bool: the midpoint of two whole posts; from one, ``width / 2`` along the goal line
+    (``goal_line`` (2,) unit, robot frame, from the pose estimate) toward the side the
+    image cuts. A post cut by the image border or seen only in part is no measure: its
+    range comes from the height it shows (metres off when its top is cut, tens of
+    metres in the closed loop), and its bearing is the border's, not the post's."""
+    # From the whole post, along the goal line toward the image's right (decreasing
+    # bearing) for the left post, toward its left for the right one.
+    post = jnp.where(whole[0], posts[0], posts[1])
+    bearing_up = jnp.array([-post[1], post[0]])  # where the bearing increases
+    rightward = -jnp.where(jnp.dot(goal_line, bearing_up) >= 0, 1.0, -1.0) * goal_line
+    one = post + jnp.where(whole[0], 0.5, -0.5) * width * rightward
+    centre = jnp.where(whole[0] & whole[1], posts.mean(0), one)
+    return centre, whole[0] | whole[1]
 
 
 def belief_input(percepts: VisionPercepts, time: jax.Array, pose: jax.Array,
@@ -69,10 +73,12 @@ def belief_input(percepts: VisionPercepts, time: jax.Array, pose: jax.Array,
     ball = jnp.where(held, jnp.asarray(HELD_BALL, jnp.float32), percepts.ball.position[:2])
     opp_rel, opp_seen = opponent_slots(percepts, own_team)
     # The slots in order (ball, goals, beacons, teammates, opponents), built at once.
-    goals = jax.vmap(goal_centre)(lm.posts, lm.post_visible)
+    line = jnp.stack([jnp.sin(pose[2]), jnp.cos(pose[2])])  # the field's y axis
+    goals, measured = jax.vmap(goal_centre, in_axes=(0, 0, None))(lm.posts, lm.post_visible,
+                                                                  line)
     rel = jnp.concatenate([ball[None], goals, lm.beacons,
                            jnp.zeros((wmlib.NUM_MATES, 2)), opp_rel]).astype(jnp.float32)
-    seen = jnp.concatenate([(percepts.ball.found | held)[None], lm.goals_found,
+    seen = jnp.concatenate([(percepts.ball.found | held)[None], lm.goals_found & measured,
                             lm.beacons_found, jnp.zeros(wmlib.NUM_MATES, bool), opp_seen])
     finite = jnp.all(jnp.isfinite(rel), axis=-1)
     seen = seen & finite
