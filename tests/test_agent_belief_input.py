@@ -47,25 +47,38 @@ def _random_percepts(rng: np.random.Generator, obstacles: int = 8) -> VisionPerc
     )
 
 
-def _goal_centre(posts: np.ndarray, whole: np.ndarray, width: float = 0.8) -> np.ndarray:
-    """A goal's centre from its posts: half the goal's width from the only whole post
-    toward the other, else their midpoint."""
-    span = np.linalg.norm(posts[1] - posts[0])
-    if whole[0] != whole[1] and span > 1e-3:
-        near, far = (posts[0], posts[1]) if whole[0] else (posts[1], posts[0])
-        return near + 0.5 * width * (far - near) / span
-    return posts.mean(0)
+def _goal_centre(posts: np.ndarray, whole: np.ndarray, heading: float, width: float = 0.8):
+    """(centre, measured): a goal's centre from its whole posts: their midpoint, or half
+    the goal's width along the field's y axis from the only whole one, the way along it
+    in which the bearing, stepped 1 mm, moves toward the other post (the left post's
+    other lies right of it)."""
+    if whole[0] and whole[1]:
+        return posts.mean(0), True
+    if not (whole[0] or whole[1]):
+        return posts.mean(0), False
+    k = 0 if whole[0] else 1
+    if not np.all(np.isfinite(posts[k])):
+        return posts[k], True  # a glitch: not finite, so never seen
+    line = np.array([np.sin(heading), np.cos(heading)])
+    bearing = np.arctan2(posts[k][1], posts[k][0])
+    for u in (line, -line):
+        c = posts[k] + 1e-3 * u
+        turn = (np.arctan2(c[1], c[0]) - bearing + np.pi) % (2 * np.pi) - np.pi
+        if (turn < 0) == (k == 0):
+            return posts[k] + 0.5 * width * u, True
+    raise AssertionError("no side")
 
 
-def _reference(per: VisionPercepts, team: int, held: bool):
+def _reference(per: VisionPercepts, team: int, held: bool, heading: float = 0.0):
     """(rel (14, 2), seen (14,)) in float64, the slots filled one by one."""
     rel, seen = np.zeros((wmlib.NUM_SLOTS, 2)), np.zeros(wmlib.NUM_SLOTS, bool)
     rel[wmlib.BALL] = HELD_BALL if held else per.ball.position[:2]
     seen[wmlib.BALL] = per.ball.found or held
     lm = per.landmarks
-    rel[wmlib.GOALS] = [_goal_centre(p, v) for p, v in zip(lm.posts, lm.post_visible,
-                                                            strict=True)]
-    seen[wmlib.GOALS] = lm.goals_found
+    goals = [_goal_centre(p, v, heading) for p, v in zip(lm.posts, lm.post_visible,
+                                                         strict=True)]
+    rel[wmlib.GOALS] = [g[0] for g in goals]
+    seen[wmlib.GOALS] = lm.goals_found & np.array([g[1] for g in goals])
     rel[wmlib.BEACONS], seen[wmlib.BEACONS] = lm.beacons, lm.beacons_found
     ob = per.obstacles
     centre = 0.5 * (ob.left + ob.right)
@@ -84,10 +97,12 @@ def test_belief_input_slots_match_a_numpy_reference():
     per = jax.tree.map(lambda *a: jnp.stack(a), *[c[0] for c in cases])
     teams = jnp.asarray([c[1] for c in cases], jnp.int32)
     held = jnp.asarray([c[2] for c in cases])
-    got = jax.jit(jax.vmap(lambda p, t, h: belief_input(p, 1.5, jnp.zeros(3), 0.8, t, h)))(
+    heading = 0.7
+    pose = jnp.asarray([0.2, -0.1, heading])
+    got = jax.jit(jax.vmap(lambda p, t, h: belief_input(p, 1.5, pose, 0.8, t, h)))(
         per, teams, held)
     for b, case in enumerate(cases):
-        rel, seen = _reference(*case)
+        rel, seen = _reference(*case, heading)
         np.testing.assert_array_equal(np.asarray(got.seen[b]), seen, err_msg=str(b))
         np.testing.assert_allclose(np.asarray(got.rel[b])[seen], rel[seen], atol=1e-6)
         want = 0.9 * (1 - 0.5 * np.clip(np.linalg.norm(rel, axis=-1) / 4.0, 0, 1))
@@ -96,16 +111,21 @@ def test_belief_input_slots_match_a_numpy_reference():
 
 
 def test_goal_centre_from_one_whole_post_is_half_a_goal_width_along_the_goal():
-    """A goal seen in part (one post cut by the image border) is centred half its width
-    from the whole post, toward the cut one (the goal along the line of its posts)."""
+    """A goal seen in part (one post cut by the image border, its range meaningless) is
+    centred half its width from the whole post along the goal line, toward the cut one;
+    with no whole post it is not measured."""
     from aibojax.agent.belief_input import goal_centre
 
-    left, right = np.array([2.0, 0.4]), np.array([2.0, -0.4])  # a goal 2 m ahead
-    cut = np.array([2.0, 0.1])  # where the image border cuts it
-    got = [np.asarray(goal_centre(jnp.asarray(np.stack(p), jnp.float32), jnp.asarray(v)))
-           for p, v in [((left, cut), (True, False)), ((cut, right), (False, True)),
-                        ((left, right), (True, True)), ((left, cut), (False, False))]]
-    np.testing.assert_allclose(got[0], [2.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(got[1], [2.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(got[2], [2.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(got[3], [2.0, 0.25], atol=1e-6)  # no whole post: midpoint
+    centre = jax.jit(goal_centre)
+    # The robot 2 m before the goal's middle, facing it: the goal line is its y axis.
+    left, right, cut = np.array([2.0, 0.4]), np.array([2.0, -0.4]), np.array([40.0, 0.5])
+    for line in (np.array([0.0, 1.0]), np.array([0.0, -1.0])):
+        for posts, whole in [((left, cut), (True, False)), ((cut, right), (False, True)),
+                             ((left, right), (True, True))]:
+            c, ok = centre(jnp.asarray(np.stack(posts), jnp.float32), jnp.asarray(whole),
+                           jnp.asarray(line, jnp.float32))
+            np.testing.assert_allclose(np.asarray(c), [2.0, 0.0], atol=1e-6)
+            assert bool(ok)
+    _, ok = centre(jnp.asarray(np.stack([cut, cut]), jnp.float32), jnp.asarray([False, False]),
+                   jnp.asarray([0.0, 1.0]))
+    assert not bool(ok)

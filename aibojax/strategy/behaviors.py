@@ -240,6 +240,12 @@ def grab_approach(robot_xy, ball_xy, ball_vel, goal_xy, robot_speed: float, dece
 # 0.5 m within 20 degrees of it; of 63 forward kicks 52 did, median 8 degrees off).
 KICK_SPOT = jnp.asarray([0.15, 0.097], jnp.float32)
 SPOT_TOLERANCE = jnp.asarray([0.02, 0.008], jnp.float32)
+# In the closed loop the forward kick's direction follows where across the ball lies:
+# 84 forward kicks of the striker runs (C MuJoCo, ball moved 0.4 m or more) went a median
+# -6, -2, 0, +6 and +17 degrees off the heading for the ball at y = 0.088, 0.093, 0.097,
+# 0.101 and 0.106 m: about 13 degrees per cm (the sweep: 18). The kick fires when the
+# direction so predicted, not the heading, is within ``AIM_TOLERANCE`` of the shot.
+KICK_TURN = float(jnp.deg2rad(13.0)) / 0.01  # rad per m the ball lies left of the spot
 AIM_TOLERANCE = jnp.deg2rad(12.0)  # rad, heading error at which the kick still fires
 STANDOFF = 0.25  # m behind the spot a robot not yet behind the ball walks to first
 STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave the spot)
@@ -318,8 +324,8 @@ def setup_point(half_length: float) -> jax.Array:
 
 class KickApproach(NamedTuple):
     """The striker's approach-and-kick (scalars): the walk, the kick to fire now
-    (``STRAIGHT``, or ``NO_KICK`` while still approaching), its angle (rad, robot frame)
-    and the spot error (2,) m of the ball in the robot frame."""
+    (``STRAIGHT``, or ``NO_KICK`` while still approaching), the direction it sends the
+    ball (rad, robot frame) and the spot error (2,) m of the ball in the robot frame."""
 
     walk: Walk
     kick: jax.Array
@@ -352,7 +358,8 @@ def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Arra
     ``KICK_SPOT``. A robot not behind the spot (within a 45-degree cone behind it, along
     the shot) walks first to ``STANDOFF`` behind it, passing beside the ball rather than
     through it. The kick fires when the ball is within ``SPOT_TOLERANCE`` of its spot,
-    the aim within ``AIM_TOLERANCE`` and the ball slower than ``STILL_BALL``.
+    the direction it would go (``KICK_TURN``) within ``AIM_TOLERANCE`` of the shot and
+    the ball slower than ``STILL_BALL``; the angle returned is that direction.
     """
     to_goal = goal_rel - ball_rel
     shot = jnp.arctan2(to_goal[1], to_goal[0])  # also the robot's turn still needed
@@ -369,7 +376,9 @@ def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Arra
     target = ball_rel + _rot(shot) @ target_k
     walk = _approach_walk(target, shot)
     error = ball_rel - KICK_SPOT
-    ready = (jnp.all(jnp.abs(error) <= SPOT_TOLERANCE) & (jnp.abs(shot) <= AIM_TOLERANCE)
+    direction = KICK_TURN * error[1]  # where the kick would send the ball from here
+    ready = (jnp.all(jnp.abs(error) <= SPOT_TOLERANCE)
+             & (jnp.abs(wrap_angle(shot - direction)) <= AIM_TOLERANCE)
              & (ball_speed < STILL_BALL))
     return KickApproach(walk, jnp.where(ready, STRAIGHT, NO_KICK).astype(jnp.int32),
-                        KICK_ANGLE[STRAIGHT], error)
+                        direction, error)
