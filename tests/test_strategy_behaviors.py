@@ -190,7 +190,7 @@ def test_approach_kick_spot_puts_the_ball_on_the_kick_and_the_kick_on_the_goal(s
     # far from the spot: still walking
     shot = np.arctan2(*(goal - ball)[::-1])
     spot, angle = np.asarray(bh.KICK_SPOT), 0.0  # the forward kick
-    assert int(out.kick) == bh.NO_KICK and float(out.angle) == angle
+    assert int(out.kick) == bh.NO_KICK
     # The robot at the spot, turned so the kick points along the shot:
     turn = shot - angle
     c, s = np.cos(turn), np.sin(turn)
@@ -219,6 +219,16 @@ def test_approach_kick_fires_only_on_the_spot_and_walks_around_a_ball_behind():
         assert int(approach(jnp.asarray(ball), jnp.asarray(goal), jnp.float32(0.0)).kick) == -1
     rolling = approach(jnp.asarray(spot), jnp.asarray(goal), jnp.float32(1.0))
     assert int(rolling.kick) == bh.NO_KICK
+    # 6 mm left of the spot the kick goes KICK_TURN * 6 mm (about 8 degrees) left: it
+    # fires for a goal that far left, not for one as far right (16 degrees off).
+    left = spot + np.array([0.0, 0.006], np.float32)
+    turn = bh.KICK_TURN * 0.006
+    assert np.degrees(turn) == pytest.approx(7.8, abs=0.05)
+    for side, fires in ((1, True), (-1, False)):
+        aim = left + 2.0 * np.array([np.cos(side * turn), np.sin(side * turn)], np.float32)
+        out = approach(jnp.asarray(left), jnp.asarray(aim), jnp.float32(0.0))
+        assert (int(out.kick) == bh.STRAIGHT) == fires, side
+        assert float(out.angle) == pytest.approx(turn, abs=1e-5)
     # A ball behind the robot, goal ahead: the robot must come around it, and walks to a
     # point beside and behind the ball, not through it.
     ball = np.array([-0.3, 0.02], np.float32)
