@@ -251,12 +251,13 @@ def test_approach_kick_player_kicks_instead_of_grabbing():
     blind = _decide(kicker, _world(pose, spot), _game(index=3))
     assert int(blind.kick) == bh.NO_KICK and bool(blind.looking)
     assert float(blind.speed) == 0.0 and float(blind.turn) == 0.0
-    assert bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(0.0),
-                                   jnp.float32(bh.GOAL_FRESH + 0.1)))
-    assert not bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(1.0),
-                                       jnp.float32(bh.GOAL_FRESH + 0.1)))
-    assert not bool(bh.needs_goal_look(jnp.float32(0.8), jnp.float32(0.0),
-                                       jnp.float32(bh.GOAL_FRESH + 0.1)))
+    old, far = jnp.float32(bh.GOAL_FRESH + 0.1), jnp.float32(1.7)
+    assert bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(0.0), old, far))
+    assert not bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(1.0), old, far))
+    assert not bool(bh.needs_goal_look(jnp.float32(0.8), jnp.float32(0.0), old, far))
+    # Near the goal (its mouth too wide for the camera) it never waits for it.
+    assert not bool(bh.needs_goal_look(jnp.float32(0.3), jnp.float32(0.0), old,
+                                       jnp.float32(bh.NEAR_GOAL - 0.1)))
     grabber = _decide(pl.named_strategy("all_attack"), _world([1.0, -spot[1], 0.0], spot),
                       _game(index=3))
     assert int(grabber.kick) == bh.NO_KICK and float(grabber.speed) > 0  # walks in to grab

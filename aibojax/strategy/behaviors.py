@@ -268,8 +268,12 @@ MAX_TURN = 0.2
 # estimate's heading may have drifted 10-60 degrees while the head followed the ball;
 # the goal posts give the localizer the heading back). The final approach from there
 # takes 1-2 s with the head on the ball, so the window must outlast it.
+# Within ``NEAR_GOAL`` of the goal it does not: the mouth is wide there, and too wide for
+# the camera (57 degrees) to show a post whole with the other, so a look up might never
+# end.
 LOOK_UP_RANGE = 0.5  # m, ball distance within which the robot looks up before kicking
 GOAL_FRESH = 3.0  # s
+NEAR_GOAL = 1.2  # m
 
 
 # The kick is aimed at the goal where the robot last saw it, carried on odometry
@@ -283,11 +287,13 @@ GOAL_MEMORY_S = 1.5  # s
 BALL_FRESH = 0.3  # s
 
 
-def needs_goal_look(ball_dist: jax.Array, ball_speed: jax.Array, goal_age: jax.Array
-                    ) -> jax.Array:
+def needs_goal_look(ball_dist: jax.Array, ball_speed: jax.Array, goal_age: jax.Array,
+                    goal_dist: jax.Array) -> jax.Array:
     """() bool: a robot about to kick should look for the goal first. ball_dist () m,
-    ball_speed () m/s, goal_age () s since it last saw the goal it attacks."""
-    return (ball_dist < LOOK_UP_RANGE) & (ball_speed < STILL_BALL) & (goal_age > GOAL_FRESH)
+    ball_speed () m/s, goal_age () s since it last saw the goal it attacks, goal_dist ()
+    m to it (as the pose estimate has it)."""
+    return ((ball_dist < LOOK_UP_RANGE) & (ball_speed < STILL_BALL) & (goal_age > GOAL_FRESH)
+            & (goal_dist > NEAR_GOAL))
 
 
 # A ball beside the goal near its line sees the goal mouth under a narrow angle: a shot

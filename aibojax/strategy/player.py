@@ -231,8 +231,9 @@ def kick_approach(sit: Situation, wm: wmlib.WorldModel, ball_speed: jax.Array,
     The aim: a ball beside the goal (``behaviors.beside_goal``) goes to the set-up point
     in front of it (placed by the pose estimate); any other at the attacked goal where the
     robot saw it within ``behaviors.GOAL_MEMORY_S`` (carried on odometry), else where the
-    pose estimate puts it. A kick at the goal waits for a fresh sighting of it (the
-    kicker looks up) and for a ball seen within ``behaviors.BALL_FRESH``.
+    pose estimate puts it. A kick at the goal from farther than ``behaviors.NEAR_GOAL``
+    waits for a fresh sighting of it (the kicker looks up); every kick waits for a ball
+    seen within ``behaviors.BALL_FRESH``.
     """
     beside = bh.beside_goal(sit.ball_team, half_length, goal_width)
     seen_rel, fresh = wmlib.seen_goal(wm, (sit.sign > 0).astype(jnp.int32), bh.GOAL_MEMORY_S)
@@ -240,7 +241,7 @@ def kick_approach(sit: Situation, wm: wmlib.WorldModel, ball_speed: jax.Array,
     aim = jnp.where(beside, setup_rel, jnp.where(fresh, seen_rel, sit.goal_rel))
     approach = bh.approach_kick(sit.ball_rel, aim, ball_speed)
     ready = approach.kick != bh.NO_KICK
-    glance = ready & ~beside & ~fresh
+    glance = ready & ~beside & ~fresh & (sit.goal_dist > bh.NEAR_GOAL)
     ball_fresh = wm.time - wm.last_update[wmlib.BALL] <= bh.BALL_FRESH
     fire = ready & ~glance & ball_fresh
     return approach._replace(kick=jnp.where(fire, approach.kick, bh.NO_KICK)), glance
@@ -284,7 +285,7 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         # The kicker first looks for the goal it attacks when it has not seen it lately.
         goal_slot = wmlib.GOALS.start + (sit.sign > 0).astype(jnp.int32)
         look_up = params.approach_kick & i_grab & (glance | bh.needs_goal_look(
-            sit.ball_dist, ball_speed, wm.time - wm.last_update[goal_slot]))
+            sit.ball_dist, ball_speed, wm.time - wm.last_update[goal_slot], sit.goal_dist))
         kicks_now = params.approach_kick & i_grab & ~look_up
         kick = jnp.where(kicks_now, approach.kick, kick)
         kick_angle = jnp.where(kicks_now, approach.angle, kick_angle)
