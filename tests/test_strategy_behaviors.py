@@ -309,7 +309,7 @@ def test_kicker_aims_by_the_goal_it_saw_not_by_its_heading():
     goal seen long ago) it looks up for the goal first; and it fires only on a ball seen
     within ``BALL_FRESH``."""
     kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
-    true = _on_spot_pose([1.5, 0.3], [2.7, 0.0])
+    true = _on_spot_pose([1.2, 0.3], [2.7, 0.0])
     spot = np.asarray(bh.KICK_SPOT)
     goal_seen = np.asarray(wmlib.to_robot(jnp.asarray(true, jnp.float32),
                                           jnp.asarray([2.7, 0.0])))
@@ -333,6 +333,22 @@ def test_kicker_aims_by_the_goal_it_saw_not_by_its_heading():
     waited = _decide(kicker, _with_frame(_world(true, spot, goal_rel=goal_seen), 5.4),
                      _game(index=3, t=5.4))
     assert int(waited.kick) == bh.NO_KICK and not bool(waited.looking)
+
+
+def test_kicker_looks_for_a_near_ball_it_does_not_see():
+    """A ball believed on the spot but unseen for ``GONE_AFTER`` s is not there: the kicker
+    looks for it (no kick, no standing at it); sooner it still waits for it."""
+    kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
+    true = _on_spot_pose([1.2, 0.3], [2.7, 0.0])
+    spot = np.asarray(bh.KICK_SPOT)
+    wm = _world(true, spot, t=5.0)
+    soon = _decide(kicker, _with_frame(wm, 5.0 + bh.GONE_AFTER - 0.5),
+                   _game(index=3, t=5.0 + bh.GONE_AFTER - 0.5))
+    late = _decide(kicker, _with_frame(wm, 5.0 + bh.GONE_AFTER + 0.1),
+                   _game(index=3, t=5.0 + bh.GONE_AFTER + 0.1))
+    assert int(soon.kick) == bh.NO_KICK and int(late.kick) == bh.NO_KICK
+    assert bool(late.looking) and float(late.turn) != 0.0
+    assert not bool(bh.ball_gone(jnp.float32(bh.GONE_RANGE + 0.1), jnp.float32(9.0)))
 
 
 def test_kicker_sets_up_a_ball_beside_the_goal():

@@ -328,6 +328,19 @@ def setup_point(half_length: float) -> jax.Array:
     return jnp.asarray([half_length - SETUP_DEPTH, 0.0], jnp.float32)
 
 
+# The head tracks a ball within ``GONE_RANGE``; one believed there but not seen for
+# ``GONE_AFTER`` s is not there (kicked away out of view, or moved with a jump of the
+# pose estimate that carries it): the kicker looks for it instead of standing at it.
+GONE_RANGE = 0.6  # m
+GONE_AFTER = 2.0  # s
+
+
+def ball_gone(ball_dist: jax.Array, ball_age: jax.Array) -> jax.Array:
+    """() bool: the believed ball, ``ball_dist`` () m away and last seen ``ball_age`` ()
+    s ago, should have been seen by now."""
+    return (ball_dist < GONE_RANGE) & (ball_age > GONE_AFTER)
+
+
 class KickApproach(NamedTuple):
     """The striker's approach-and-kick (scalars): the walk, the kick to fire now
     (``STRAIGHT``, or ``NO_KICK`` while still approaching), the direction it sends the

@@ -267,8 +267,12 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
     def decide(params: StrategyParams, wm: wmlib.WorldModel, game: GameInfo) -> Command:
         i = game.player_index
         sit = situation(wm, game, half_length)
-        # A robot that plays approach-and-kick never takes the ball under its chin.
-        sit = sit._replace(holding=sit.holding & ~params.approach_kick)
+        # A robot that plays approach-and-kick never takes the ball under its chin, and
+        # looks for a near ball it does not see.
+        gone = params.approach_kick & bh.ball_gone(sit.ball_dist,
+                                                   wm.time - wm.last_update[wmlib.BALL])
+        sit = sit._replace(holding=sit.holding & ~params.approach_kick,
+                           ball_ok=sit.ball_ok & ~gone)
         level = tsdlib.quantize_level(attack_level(params, tsd, game))
         team = bh.team_positions(wm, i)
         targets = formation_targets(tsd, level, sit, half_length, goal_width)
