@@ -341,13 +341,13 @@ def test_kicker_looks_for_a_near_ball_it_does_not_see():
     kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
     true = _on_spot_pose([1.2, 0.3], [2.7, 0.0])
     spot = np.asarray(bh.KICK_SPOT)
-    wm = _world(true, spot, t=5.0)
-    soon = _decide(kicker, _with_frame(wm, 5.0 + bh.GONE_AFTER - 0.5),
-                   _game(index=3, t=5.0 + bh.GONE_AFTER - 0.5))
+    goal = np.asarray(wmlib.to_robot(jnp.asarray(true, jnp.float32), jnp.asarray([2.7, 0.0])))
+    wm = _world(true, spot, t=5.0, goal_rel=goal)
+    soon = _decide(kicker, _with_frame(wm, 6.0), _game(index=3, t=6.0))
     late = _decide(kicker, _with_frame(wm, 5.0 + bh.GONE_AFTER + 0.1),
                    _game(index=3, t=5.0 + bh.GONE_AFTER + 0.1))
     assert int(soon.kick) == bh.NO_KICK and int(late.kick) == bh.NO_KICK
-    assert bool(late.looking) and float(late.turn) != 0.0
+    assert not bool(soon.looking) and bool(late.looking) and float(late.turn) != 0.0
     assert not bool(bh.ball_gone(jnp.float32(bh.GONE_RANGE + 0.1), jnp.float32(9.0)))
 
 
