@@ -60,8 +60,8 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
     """The true-pose oracle (the decision and motion on their own), four worlds of the
     striker start, 10 s: every robot walks behind the ball and kicks it at least 1 m
     toward the goal, walks after it and kicks again, and at least two score (measured:
-    all four kicked within 2.3 s, three scored, at 6.2, 6.6 and 8.1 s, each with its
-    second kick)."""
+    two, median 7.6 s; the look-ups for the goal and the set-up kicks of balls beside it
+    make goals later, 7 of 8 within 20 s, eval/RESULTS.md)."""
     cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=10.0,
                             physics="mujoco", localization="oracle", stop_scored=True)
     trace = sc.run(cfg, progress=False)
@@ -74,8 +74,8 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, closed-loop striker): "
-                   "19 of 32 (59%) measured; PLPDL's mirror jumps and heading 27-44 degrees "
-                   "off at some kicks, balls left beside the goal near its line")
+                   "18 of 32 (56%) measured; PLPDL's estimate off after the first kick, "
+                   "kicks near the goal aimed by a pose 23-62 degrees off")
 def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
     within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement."""
