@@ -45,6 +45,11 @@ def replays():
     return out
 
 
+# The traces hold the estimates of the PLPDL that drove the loop when they were
+# recorded; PLPDL has changed since (reseeds need the landmarks' support,
+# eval/RESULTS.md "PLPDL without mirror-pose jumps in the loop"), so the replay no
+# longer matches them until they are recorded again.
+@pytest.mark.xfail(strict=True, reason="traces recorded with the previous PLPDL update")
 @pytest.mark.parametrize("name", ["localize", "kidnap"])
 def test_replay_reproduces_the_loop(replays, name):
     cfg, trace, est = replays[name]
