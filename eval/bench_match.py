@@ -24,7 +24,8 @@ program (one compile each). CPU defaults: 4v4, sizes 1,2, 8 frames; GPU: sizes
 ``--against-off N`` plays N full-physics matches (full pipeline: ``--localization``,
 default PLPDL) of ``--per-side`` robots running ``--strategy`` against a team whose
 robots are all switched off (``MatchParams.robot_off``; the playing team alternates
-between team 0 and team 1), two halves of ``--half-seconds``, as one batch of one
+between team 0 and team 1), two halves of ``--half-seconds``, the robots playing
+``match.play`` (default "kick": approach and kick), as one batch of one
 program on ``--path`` (``tournament.switched_off_params``), and reports the playing
 team's goals for and against per match and its wins, draws and losses with 95%
 intervals (``tournament.versus_switched_off``), with the wall time. On a CPU only tiny
@@ -235,20 +236,20 @@ def physics_main(args, cfg: MatchConfig) -> int:
     return 0
 
 
-def against_off_main(args) -> int:
+def against_off_main(args, cfg: MatchConfig) -> int:
     """``--against-off``: the record of a team against switched-off opponents (see the
-    module docstring)."""
+    module docstring), playing ``cfg.play``."""
     from aibojax.match import physics as ph
     from aibojax.match import tournament
 
     match = ph.PhysicsMatch(ph.PhysicsMatchConfig(
         per_side=args.per_side, half_seconds=args.half_seconds, localization=args.localization,
-        physics=ph.PATH_SETTINGS[args.path]))
+        physics=ph.PATH_SETTINGS[args.path], play=cfg.play))
     n = args.against_off
     params, playing = tournament.switched_off_params(match, args.strategy, n,
                                                      match.cfg.num_robots)
     print(f"{n} matches {args.per_side}v{args.per_side}, {args.strategy} against switched-off "
-          f"robots, 2 x {args.half_seconds} s, path {args.path}, localization "
+          f"robots, 2 x {args.half_seconds} s, play {cfg.play}, path {args.path}, localization "
           f"{args.localization}, backend {jax.default_backend()}, device {jax.devices()[0]}")
     t0 = time.perf_counter()
     books, _ = ph.play_batches(match, params, jax.random.key(args.seed), n, path=args.path)
@@ -266,7 +267,7 @@ def against_off_main(args) -> int:
     write_report(args.out, "match_against_switched_off", [row], record=rec,
                  scores=np.asarray(books.score).tolist(), playing_team=playing.tolist(),
                  per_side=args.per_side, half_seconds=args.half_seconds,
-                 strategy=args.strategy, physics_path=args.path,
+                 strategy=args.strategy, play=cfg.play, physics_path=args.path,
                  localization=args.localization, physics=match.cfg.physics)
     return 0
 
@@ -324,7 +325,7 @@ def main(argv=None) -> int:
                 ap.error(f"--against-off {args.against_off}: must be >= 1")
             if args.strategy not in STRATEGY_KINDS:
                 ap.error(f"--strategy {args.strategy!r}: must be one of {STRATEGY_KINDS}")
-            return against_off_main(args)
+            return against_off_main(args, cfg)
         return physics_main(args, cfg)
     backend = jax.default_backend()
     gpu = backend == "gpu"

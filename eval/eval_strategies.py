@@ -214,7 +214,7 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
     try:
         match_cfg = physics_match.PhysicsMatchConfig(
             per_side=args.per_side, half_seconds=half, localization=args.localization,
-            physics=physics_match.PATH_SETTINGS[path])
+            physics=physics_match.PATH_SETTINGS[path], play=cfg.match.play)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -223,7 +223,8 @@ def run_physics(cfg: MatchJobConfig, args, out: Path, progress: bool) -> int:
     params = tournament.schedule_params(match, sched)
     batch = min(ev.batch_size, len(sched.pairing))
     print(f"{len(sched.pairing)} physics matches {args.per_side}v{args.per_side} of "
-          f"2 x {half} s ({jax.default_backend()}, path {path}, {match.cfg.physics}), "
+          f"2 x {half} s, play {match_cfg.play} ({jax.default_backend()}, path {path}, "
+          f"{match.cfg.physics}), "
           f"{-(-len(sched.pairing) // batch)} batch(es) of {batch} (one program)")
     t0 = time.perf_counter()
     books, rec = physics_match.play_batches(match, params, jax.random.key(ev.seed),

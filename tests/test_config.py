@@ -90,6 +90,7 @@ def test_overrides_only_check_can_fail(tmp_path):
     (MatchJobConfig, ["match.ball.restitution=1.5"], "match.ball.restitution"),
     (MatchJobConfig, ["eval.strategies=[fuzzy_tsd, nope]"], "eval.strategies[1]"),
     (MatchJobConfig, ["match.robot.radius=abc"], "match.robot.radius"),
+    (MatchJobConfig, ["match.play=pass"], "match.play"),
     (WalkTrainConfig, ["cells.backward=[true, true]"], "cells.backward"),
     (WalkTrainConfig, ["cells.types=[{name: a, fall: -1}]"], "cells.types[0].fall"),
     (WalkTrainConfig, ["warmup_seconds=9"], "warmup_seconds"),

@@ -86,6 +86,8 @@ def test_config_names_the_field():
         ph.PhysicsMatchConfig(per_side=5)
     with pytest.raises(ConfigError, match="down_seconds"):
         ph.PhysicsMatchConfig(down_seconds=0.0)
+    with pytest.raises(ConfigError, match="'play' = 'pass'"):
+        ph.PhysicsMatchConfig(play="pass")
 
 
 def _on_its_back(qpos: np.ndarray, scene, i: int) -> np.ndarray:

@@ -5,6 +5,8 @@ One compiled program (a vmapped run of ``TICKS`` ticks, traced every tick) serve
 test, so the suite compiles once.
 """
 
+import dataclasses
+
 import chex
 import jax
 import jax.numpy as jnp
@@ -15,6 +17,8 @@ from aibojax import field as fieldlib
 from aibojax.match import referee
 from aibojax.match.abstract import MatchSimulator
 from aibojax.match.config import MatchConfig
+from aibojax.strategy import behaviors as bh
+from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
 from aibojax.strategy.player import named_strategy
 
@@ -48,7 +52,11 @@ SCRIPTS = {  # match index: (ball_xy, ball_vel, half)
     7: ([0.0, 1.0], [0.3, 3.0], 0),  # over the side line
 }
 SHOT_XY, SHOT_VEL = [1.2, 0.2], [1.8, 0.0]  # reaches the goal line after about 1 s
-NUM_MATCHES = 3 + len(SCRIPTS) + 2
+# Match 10: team 0's robot 1 stands with the ball on its forward kick's spot (beside the
+# chin box), aiming at the +x goal; its teammates are parked, team 1 is off.
+KICKER_POSE = [1.0, -float(bh.KICK_SPOT[bh.STRAIGHT, 1]), 0.0]
+KICKER_BALL = [1.0 + float(bh.KICK_SPOT[bh.STRAIGHT, 0]), 0.0]
+NUM_MATCHES = 3 + len(SCRIPTS) + 3
 
 
 @pytest.fixture(scope="module")
@@ -66,6 +74,7 @@ def outcome(sim, run):
     ] + [sim.params(fuzzy, defence, robot_off=all_off)] * len(SCRIPTS) + [
         sim.params(fuzzy, defence, robot_off=~goalie1, **CLEAN),  # 8: goalie vs a shot
         sim.params(fuzzy, defence, robot_off=all_off),  # 9: the same shot, nobody there
+        sim.params(fuzzy, defence, robot_off=np.arange(8) >= 4, **CLEAN),  # 10: kick play
     ]
     params = jax.tree.map(lambda *x: jnp.stack(x), *params)
     init = jax.jit(jax.vmap(sim.init))
@@ -90,6 +99,8 @@ def outcome(sim, run):
     states = states.replace(
         poses=poses, ball_xy=states.ball_xy.at[shot].set([SHOT_XY] * 2),
         ball_vel=states.ball_vel.at[shot].set([SHOT_VEL] * 2))
+    poses = states.poses.at[10].set(np.where(np.arange(8)[:, None] == 1, KICKER_POSE, parked))
+    states = states.replace(poses=poses, ball_xy=states.ball_xy.at[10].set(KICKER_BALL))
     final, trace = run(states, params)
     return dict(states=states, params=params, final=final, trace=trace, init=init)
 
@@ -127,6 +138,31 @@ def test_goalie_blocks_a_slow_straight_shot(outcome):
     assert ball[8, -1, 0] < ball[8, :, 0].max() - 0.05
     poses = np.asarray(outcome["trace"].poses)
     assert np.linalg.norm(ball[8, :, :] - poses[8, :, 4, :2], axis=-1).min() < 0.35
+
+
+def test_the_kick_play_kicks_the_ball_from_its_spot(outcome):
+    # The default play (``MatchConfig.play``): the robot with the ball on its forward
+    # kick's spot kicks it at the goal, where the ball lies (no grab: the spot is outside
+    # the chin box); the calibrated straight kick rolls it about 1.7 m.
+    assert CFG.play == "kick" and not bool(bh.holds_ball(
+        jnp.asarray(bh.KICK_SPOT[bh.STRAIGHT]), jnp.asarray(True)))
+    ball = np.asarray(outcome["trace"].ball_xy[10])
+    assert int(outcome["final"].stats.kicks[10, 0]) >= 1
+    assert int(outcome["final"].stats.possession_ticks[10].sum()) == 0
+    travel = ball[:, 0] - KICKER_BALL[0]
+    assert travel.max() > 1.0 or int(outcome["final"].stats.score[10, 0]) == 1, travel
+    assert np.abs(ball[:, 1]).max() < 0.6
+
+
+def test_the_engine_sets_every_strategys_play():
+    # The play belongs to the engine's config, whatever the strategy params say.
+    kicker = named_strategy("fuzzy_tsd").replace(approach_kick=jnp.bool_(True))
+    for play, want in (("kick", True), ("dribble", False)):
+        sim = MatchSimulator(dataclasses.replace(CFG, play=play))
+        teams = sim.params(kicker, named_strategy("random")).teams
+        np.testing.assert_array_equal(teams.approach_kick, [want, want])
+    with pytest.raises(ValueError, match="play 'pass'"):
+        pl.with_play(kicker, "pass")
 
 
 def test_ball_never_leaves_field_plus_goals(outcome):

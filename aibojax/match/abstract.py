@@ -271,7 +271,8 @@ class MatchSimulator:
     def params(self, team0: pl.StrategyParams, team1: pl.StrategyParams, seed: int = 0,
                robot_off=None, **channel) -> MatchParams:
         """MatchParams for one match; ``channel`` overrides the config's ``loss_prob``,
-        ``bit_error_rate`` or ``num_slots``."""
+        ``bit_error_rate`` or ``num_slots``. Both teams play the config's ``play`` (their
+        ``approach_kick`` is set from it)."""
         c = self.cfg.comm
         ch = dict(loss_prob=c.loss_prob, bit_error_rate=c.bit_error_rate,
                   num_slots=c.num_slots)
@@ -279,7 +280,8 @@ class MatchSimulator:
         if unknown:
             raise ValueError(f"unknown channel parameter {sorted(unknown)[0]!r}")
         ch.update(channel)
-        teams = jax.tree.map(lambda a, b: jnp.stack([a, b]), team0, team1)
+        teams = jax.tree.map(lambda a, b: jnp.stack([a, b]), pl.with_play(team0, self.cfg.play),
+                             pl.with_play(team1, self.cfg.play))
         off = jnp.zeros(N, bool) if robot_off is None else jnp.asarray(robot_off, bool)
         if off.shape != (N,):
             raise ValueError(f"robot_off must have shape ({N},), got {off.shape}")
@@ -398,12 +400,14 @@ class MatchSimulator:
         pan = jnp.where(free, jnp.clip(cmd.head_pan, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT),
                         state.pan)
         ball_dist = jnp.linalg.norm(state.poses[:, :2] - state.ball_xy, axis=-1)
-        kicked, kk = rb.first_true(kicking & in_chin & (cmd.kick != bh.BLOCK), ball_dist)
+        in_reach = rb.ball_in_reach(state.poses, state.ball_xy, cmd.kick)
+        kicked, kk = rb.first_true(kicking & in_reach & (cmd.kick != bh.BLOCK), ball_dist)
         held, hk = rb.first_true(dribbling, ball_dist)
         # Contest: an opponent at the ball takes it off the dribbler's chin.
         contested = jnp.any((team != team[hk]) & on & (ball_dist < rb.CONTEST_REACH))
         held = held & ~kicked & ~contested
-        ball_xy, ball_vel = self._kick(noise.kick, state, poses, cmd, kicked, kk, kick_id)
+        ball_xy, ball_vel = self._kick(noise.kick, state, poses, cmd, kicked, kk, kick_id,
+                                       in_chin[kk])
         ball_xy = jnp.where(held, rb.chin_point(poses[hk]), ball_xy)
         ball_vel = jnp.where(held, v_field[hk], ball_vel)
         skill = jnp.where(kicking, kick_id, jnp.where(busy > 0, state.skill, bh.NO_KICK))
@@ -492,11 +496,14 @@ class MatchSimulator:
                  + jnp.asarray(self.kick_speed_sd)[kick] * noise[1])
         return jnp.maximum(speed, 0.0) * jnp.stack([jnp.cos(angle), jnp.sin(angle)])
 
-    def _kick(self, noise, state: MatchState, poses, cmd: Command, kicked, kk, kick_id):
-        """Ball (xy, vel) after the kick of robot ``kk`` (when ``kicked``); ``noise`` (2,)
-        standard normal draws perturb the kick's angle and speed."""
+    def _kick(self, noise, state: MatchState, poses, cmd: Command, kicked, kk, kick_id,
+              from_chin):
+        """Ball (xy, vel) after the kick of robot ``kk`` (when ``kicked``), from its chin
+        when ``from_chin`` (a held ball), else from where the ball lies (a kick's spot);
+        ``noise`` (2,) standard normal draws perturb the kick's angle and speed."""
         vel = self.kick_velocity(noise, poses[kk, 2], kick_id[kk], cmd.kick_angle[kk])
-        return (jnp.where(kicked, rb.chin_point(poses[kk]), state.ball_xy),
+        start = jnp.where(from_chin, rb.chin_point(poses[kk]), state.ball_xy)
+        return (jnp.where(kicked, start, state.ball_xy),
                 jnp.where(kicked, vel, state.ball_vel))
 
     # -- whole match -------------------------------------------------------------------

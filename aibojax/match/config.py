@@ -12,6 +12,7 @@ from dataclasses import field
 from aibojax.config import ConfigError, checked, in_range, non_negative, one_of, positive
 from aibojax.io.common import TableError
 from aibojax.robot import constants as C
+from aibojax.strategy.player import PLAYS
 
 STRATEGY_KINDS = ("fuzzy_tsd", "all_attack", "all_defence", "random")
 
@@ -107,7 +108,15 @@ class MatchConfig:
     calibration: the physics-measured table (``aibojax.match.calibration``) whose walk
     limits, turn rate, ball deceleration and kicks replace ``robot``'s speeds, ``ball``'s
     ``decel`` and the kick table: "default" (the shipped
-    ``assets/match_calibration.json``), a path, or null to use this config's numbers."""
+    ``assets/match_calibration.json``), a path, or null to use this config's numbers.
+
+    play: what the robot going for the ball does, for every strategy
+    (``strategy.player.with_play``): "kick" (default) walks behind the ball and kicks it
+    at the goal from the kick's spot (``behaviors.approach_kick``); "dribble" takes it
+    under the chin and walks it in, shooting within the strategy's range. Physics plays
+    "kick" (its walk with the ball under the chin covers about 0.1 m/s and walks over the
+    ball), and so does this engine by default, as it is calibrated to mimic physics; a
+    physics round robin hands the abstract engine this same play for ``--compare``."""
 
     dt: float = field(default=0.1, metadata=positive())  # s, decision and control tick
     half_duration: float = field(default=600.0, metadata=positive())  # s
@@ -118,6 +127,7 @@ class MatchConfig:
     localization: LocalizationConfig = LocalizationConfig()
     comm: CommConfig = CommConfig()
     calibration: str | None = "default"
+    play: str = field(default="kick", metadata=one_of(*PLAYS))
 
     def __post_init__(self):
         if self.calibration is not None:

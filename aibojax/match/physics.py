@@ -70,7 +70,11 @@ class PhysicsMatchConfig:
     may stay fallen (its get-up skills take at most about 4 s) before the referee
     removes it for removal_seconds. physics: the scene's physics settings
     (``aibojax.sim.scene.SCENE_SETTINGS``): "scene_fast" (Newton) for C MuJoCo on the CPU,
-    "scene_cg" (conjugate gradients, no nv x nv factorization) for MJX on accelerators."""
+    "scene_cg" (conjugate gradients, no nv x nv factorization) for MJX on accelerators.
+    play: what the robot going for the ball does, for every strategy
+    (``MatchConfig.play``): "kick" (default) walks behind the ball and kicks it at the
+    goal from the kick's spot; "dribble" takes it under the chin and walks it in (which
+    this physics' walk hardly can: about 0.1 m/s, and it walks over the ball)."""
 
     per_side: int = field(default=2, metadata=in_range(1, 4))
     half_seconds: float = field(default=600.0, metadata=positive())
@@ -82,6 +86,7 @@ class PhysicsMatchConfig:
     down_seconds: float = field(default=8.0, metadata=positive())
     removal_seconds: float = field(default=referee.REMOVAL_SECONDS, metadata=positive())
     physics: str = field(default="scene_fast", metadata=one_of(*SCENE_SETTINGS))
+    play: str = field(default="kick", metadata=one_of(*pl.PLAYS))
 
     @property
     def num_robots(self) -> int:
@@ -278,7 +283,8 @@ class PhysicsMatch:
 
     def params(self, team0: pl.StrategyParams, team1: pl.StrategyParams,
                seed: int = 0, robot_off=None, radio_off=None) -> MatchParams:
-        """One match's params; ``robot_off``, ``radio_off``: (R,) bool (default none)."""
+        """One match's params; ``robot_off``, ``radio_off``: (R,) bool (default none).
+        Both teams play the config's ``play`` (their ``approach_kick`` is set from it)."""
         c = self.cfg.comm
         n = self.cfg.num_robots
         masks = {}
@@ -288,7 +294,9 @@ class PhysicsMatch:
                 raise ValueError(f"{name} must have shape ({n},), got {m.shape}")
             masks[name] = jnp.asarray(m)
         return MatchParams(
-            teams=jax.tree.map(lambda a, b: jnp.stack([a, b]), team0, team1),
+            teams=jax.tree.map(lambda a, b: jnp.stack([a, b]),
+                               pl.with_play(team0, self.cfg.play),
+                               pl.with_play(team1, self.cfg.play)),
             seeds=jnp.asarray([2 * seed, 2 * seed + 1], jnp.uint32),
             channel=chlib.channel_params(loss_prob=c.loss_prob,
                                          bit_error_rate=c.bit_error_rate,

@@ -115,7 +115,7 @@ class ScenarioConfig:
     lost_spread: float = field(default=1.0, metadata=positive())
     odometry: str = field(default="legs", metadata=one_of(*loop.ODOMETRY))
     recovered_hold: float = field(default=1.0, metadata=non_negative())
-    play: str = field(default="kick", metadata=one_of("kick", "dribble"))
+    play: str = field(default="kick", metadata=one_of(*pl.PLAYS))
     shoot_range: float = field(default=0.0, metadata=non_negative())
     dribble_speed: float = field(default=0.5, metadata=positive())
     dribble_turn: float = field(default=0.3, metadata=positive())

@@ -93,6 +93,21 @@ def named_strategy(name: str) -> StrategyParams:
     return table[name]
 
 
+# The plays of the robot going for the ball (``StrategyParams.approach_kick``): "kick"
+# walks behind the ball and kicks it at the goal from the kick's spot; "dribble" takes it
+# under the chin and walks it in (shooting within ``shoot_range``).
+PLAYS = ("kick", "dribble")
+
+
+def with_play(params: StrategyParams, play: str) -> StrategyParams:
+    """``params`` playing ``play`` (one of ``PLAYS``): what the robots' motion can do
+    decides it (in physics the walk with the ball under the chin is too slow to dribble),
+    so the match engines set it from their config for every strategy."""
+    if play not in PLAYS:
+        raise ValueError(f"play {play!r}: must be one of {list(PLAYS)}")
+    return params.replace(approach_kick=jnp.full_like(params.approach_kick, play == "kick"))
+
+
 def hash_uniform(seed: jax.Array, counter: jax.Array) -> jax.Array:
     """A uniform [0, 1) number from two uint32 words through an integer mixing hash
     (Wellons' "lowbias32", two rounds): every robot of a team draws the same level
@@ -262,7 +277,8 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         goal_slot = wmlib.GOALS.start + (sit.sign > 0).astype(jnp.int32)
         look_up = params.approach_kick & i_grab & bh.needs_goal_look(
             sit.ball_dist, ball_speed, wm.time - wm.last_update[goal_slot])
-        kicks_now = params.approach_kick & i_grab & ~look_up
+        # A goalie blocking a ball coming at its goal blocks rather than approaches it.
+        kicks_now = params.approach_kick & i_grab & ~look_up & (kick != bh.BLOCK)
         kick = jnp.where(kicks_now, approach.kick, kick)
         kick_angle = jnp.where(kicks_now, approach.angle, kick_angle)
         stand = bh.Walk(jnp.float32(0.0), jnp.float32(0.0), jnp.float32(0.0), jnp.asarray(False))
