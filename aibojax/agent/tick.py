@@ -80,6 +80,15 @@ class AgentConfig:
     frame_period: float = CAMERA_PERIOD
 
 
+def holds_with_chin(strategy: Any) -> jax.Array:
+    """() bool: a press of the chin sensor means a ball held under the chin. Not for a
+    player whose params play approach-and-kick (``approach_kick``, the default player's
+    kick play): it never takes the ball under its chin, and a ball near its kick's spot
+    beside the head presses the sensor (measured in a 4v4 match: the ball 7 cm off
+    across from where a held ball lies), so the camera's ball stands."""
+    return ~jnp.asarray(getattr(strategy, "approach_kick", False), bool)
+
+
 @struct.dataclass
 class AgentState:
     """One robot's memory between ticks.
@@ -170,7 +179,7 @@ class Agent:
             lost, 0.0, jnp.clip(1.0 - jnp.max(spread[:2]) / cfg.lost_spread, 0.0, 1.0))
 
         seen = belief_input(percepts, game.time, pose, pose_reliability, state.team,
-                            sensors.chin & ok)
+                            sensors.chin & ok & holds_with_chin(state.strategy))
         seen = seen.replace(seen=seen.seen & ok)
         belief = self.player.sense(state.belief, seen, sensors.inbox)
         command = self.player.decide(state.strategy, belief, game)
