@@ -307,11 +307,14 @@ class PhysicsMatch:
         """Every robot's strategy params, leading axis (R,)."""
         return jax.tree.map(lambda x: x[self.team], params.teams)
 
-    def kickoff_qpos(self) -> np.ndarray:
-        """(nq,) the first kick-off (team 0 kicks off), everybody standing."""
+    def first_kickoff_poses(self) -> np.ndarray:
+        """(R, 3) every robot's place at the first kick-off (team 0 kicks off)."""
         with jax.ensure_compile_time_eval():
-            poses = np.asarray(kickoff_poses(jnp.int32(0), jnp.int32(0), self.cfg.per_side))
-        return self.world.scene.place(poses, np.zeros(2))
+            return np.asarray(kickoff_poses(jnp.int32(0), jnp.int32(0), self.cfg.per_side))
+
+    def kickoff_qpos(self) -> np.ndarray:
+        """(nq,) the first kick-off, everybody standing."""
+        return self.world.scene.place(self.first_kickoff_poses(), np.zeros(2))
 
     def init_ref_comm(self, params: MatchParams, agents) -> tuple[RefState, CommState]:
         n = self.cfg.num_robots
@@ -325,8 +328,10 @@ class PhysicsMatch:
         return ref, comm
 
     def init(self, key: jax.Array, params: MatchParams) -> MatchState:
-        """MJX path: the first kick-off."""
-        state = loop.init_state(self.world, key, self.kickoff_qpos(), self.strategies(params))
+        """MJX path: the first kick-off; the robots placed for it know where they stand
+        (their localization starts there)."""
+        state = loop.init_state(self.world, key, self.kickoff_qpos(), self.strategies(params),
+                                jnp.asarray(self.first_kickoff_poses()))
         ref, comm = self.init_ref_comm(params, state.agents)
         return MatchState(loop=state, ref=ref, comm=comm)
 
@@ -442,8 +447,9 @@ def snapshot(match: PhysicsMatch, state: loop.LoopState, ref: RefState,
 def _compiled(match: PhysicsMatch):
     """Jitted, match-batched pieces of the C MuJoCo path (compiled once per match)."""
     world = match.world
-    init = jax.jit(jax.vmap(
-        lambda k, d, p: loop.init_robots(world, k, d, match.strategies(p))))
+    # Robots placed where the match starts know where they stand.
+    init = jax.jit(jax.vmap(lambda k, d, p: loop.init_robots(
+        world, k, d, match.strategies(p), loop.data_poses(world, d))))
     init_rc = jax.jit(jax.vmap(match.init_ref_comm))
     tick = jax.jit(jax.vmap(match.tick))
     judge_ = jax.jit(jax.vmap(match.judge))
@@ -458,7 +464,8 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
                frames: int | None = None, replay_every: int = 0, progress: bool = True):
     """W matches through C MuJoCo (``closed_loop.MujocoPhysics``) from ``keys`` (W,) and
     ``params`` (leading axis W): the same frames as ``PhysicsMatch.step`` on MJX.
-    Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv); plays
+    Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv), the
+    robots' localization where they stand; plays
     ``frames`` camera frames (default both halves). Returns (the referee's books
     RefState (W,) as NumPy, replay records {field: (W, T, ...)} after frames
     ``replay_every``, 2 ``replay_every``, ... and the last, or None when 0)."""
