@@ -76,18 +76,21 @@ def test_physics_round_robin_on_mjx_is_one_batch(tmp_path, capsys):
 
 
 # The claim "a team of 4 beats a team with its robots switched off", in physics: 4v4, the
-# full pipeline (PLPDL), C MuJoCo. MATCHES matches of two HALF_SECONDS halves (about 50
-# minutes on a shared 2-core CPU); ``eval/bench_match.py --against-off`` plays it on a GPU.
+# full pipeline (PLPDL), C MuJoCo, the kick play (the default). MATCHES matches of two
+# HALF_SECONDS halves (about an hour on a shared 2-core CPU); ``eval/bench_match.py
+# --against-off`` plays it on a GPU.
 MATCHES, HALF_SECONDS = 4, 30.0
 
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason=(
-    "measured 2026-12-16 on 2 matches of this size (C MuJoCo, PLPDL): 0-0 both; the "
-    "playing team hardly reaches the ball (carried 0.14 m in one match, 1.4 m in the "
-    "other's second half)"))
+    "measured 2026-12-16 with the kick play, 2 matches of 2 x 20 s (C MuJoCo): oracle "
+    "0-0 and 1-0, PLPDL 0-0 twice; the striker circles the kick's spot for seconds "
+    "before a kick fires, and with PLPDL the team is mostly lost (eval/RESULTS.md, "
+    "'Matches play the striker's kick play')"))
 def test_a_team_of_4_beats_a_team_switched_off():
     match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=4, half_seconds=HALF_SECONDS))
+    assert match.cfg.play == "kick"
     params, playing = tournament.switched_off_params(match, "fuzzy_tsd", MATCHES, 8)
     books, _ = ph.play_batches(match, params, jax.random.key(0), MATCHES)
     rec = tournament.versus_switched_off(books.score, playing)
