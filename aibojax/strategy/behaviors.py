@@ -228,17 +228,24 @@ def grab_approach(robot_xy, ball_xy, ball_vel, goal_xy, robot_speed: float, dece
     return jnp.where(far, meet - behind * u, meet)
 
 
-# Approach-and-kick: the kicks the striker plays from a standing approach, where each
-# wants the ball in the robot frame (m) and how far off it may lie (m, along and across
-# the heading). From a C MuJoCo sweep of the learned kicks (calibrated servos, ball
-# offsets on a 5 mm grid about the skills' ready positions): the forward kick turns the
-# ball about 18 degrees per cm the ball lies off across (straight at y = 0.097 m; 2 cm
-# off, 30 degrees) and rolls it 1.5-1.9 m for x = 0.14-0.18 m; the side kicks hold
-# +-45 +-4 degrees over +-1 cm across and roll 1.6-1.9 m for x = 0.10-0.12 m, under
-# 1.3 m beyond x = 0.13 m.
-APPROACH_KICKS = jnp.asarray([STRAIGHT, LEFT, RIGHT], jnp.int32)
-KICK_SPOT = jnp.asarray([[0.15, 0.097], [0.11, 0.13], [0.11, -0.13]], jnp.float32)
-SPOT_TOLERANCE = jnp.asarray([[0.02, 0.008], [0.012, 0.012], [0.012, 0.012]], jnp.float32)
+# Approach-and-kick: the striker's kick from a standing approach is the forward kick,
+# where it wants the ball in the robot frame (m) and how far off it may lie (m, along and
+# across the heading). From a C MuJoCo sweep of the learned kicks (calibrated servos, ball
+# offsets on a 5 mm grid about the skill's ready position): it turns the ball about 18
+# degrees per cm the ball lies off across (straight at y = 0.097 m; 2 cm off, 30
+# degrees) and rolls it 1.5-1.9 m for x = 0.14-0.18 m. The side kicks held 45 +- 4
+# degrees in that sweep, from a robot standing still; fired at the end of the walking
+# approach in the closed loop they did not (41 side kicks of the striker runs, C MuJoCo:
+# the ball moved a median 0.3 m, 40 degrees off the kick's direction, one moved over
+# 0.5 m within 20 degrees of it; of 63 forward kicks 52 did, median 8 degrees off).
+KICK_SPOT = jnp.asarray([0.15, 0.097], jnp.float32)
+SPOT_TOLERANCE = jnp.asarray([0.02, 0.008], jnp.float32)
+# In the closed loop the forward kick's direction follows where across the ball lies:
+# 84 forward kicks of the striker runs (C MuJoCo, ball moved 0.4 m or more) went a median
+# -6, -2, 0, +6 and +17 degrees off the heading for the ball at y = 0.088, 0.093, 0.097,
+# 0.101 and 0.106 m: about 13 degrees per cm (the sweep: 18). The kick fires when the
+# direction so predicted, not the heading, is within ``AIM_TOLERANCE`` of the shot.
+KICK_TURN = float(jnp.deg2rad(13.0)) / 0.01  # rad per m the ball lies left of the spot
 AIM_TOLERANCE = jnp.deg2rad(12.0)  # rad, heading error at which the kick still fires
 STANDOFF = 0.25  # m behind the spot a robot not yet behind the ball walks to first
 STILL_BALL = 0.4  # m/s, a ball faster than this is not kicked (it would leave the spot)
@@ -261,21 +268,83 @@ MAX_TURN = 0.2
 # estimate's heading may have drifted 10-60 degrees while the head followed the ball;
 # the goal posts give the localizer the heading back). The final approach from there
 # takes 1-2 s with the head on the ball, so the window must outlast it.
+# Within ``NEAR_GOAL`` of the goal it does not: the mouth is wide there, and too wide for
+# the camera (57 degrees) to show a post whole with the other, so a look up might never
+# end.
 LOOK_UP_RANGE = 0.5  # m, ball distance within which the robot looks up before kicking
 GOAL_FRESH = 3.0  # s
+NEAR_GOAL = 1.2  # m
 
 
-def needs_goal_look(ball_dist: jax.Array, ball_speed: jax.Array, goal_age: jax.Array
-                    ) -> jax.Array:
+# The kick is aimed at the goal where the robot last saw it, carried on odometry
+# (``belief.model.seen_goal``), while that sighting is at most ``GOAL_MEMORY_S`` old: in
+# the closed loop (C MuJoCo, PLPDL, 95 kicks) a goal bearing carried 1 s on leg odometry
+# was off by 7 degrees (median; 22 at the 90th percentile), the pose estimate's heading
+# by 9 (38); carried 2 s, 11 (35) against 9 (39). A kicker on its spot whose attacked
+# goal is older than that looks up for it before it kicks, and kicks only on a ball
+# seen within ``BALL_FRESH`` s (while it looked up, the ball was carried by the pose).
+GOAL_MEMORY_S = 1.5  # s
+BALL_FRESH = 0.3  # s
+
+
+def needs_goal_look(ball_dist: jax.Array, ball_speed: jax.Array, goal_age: jax.Array,
+                    goal_dist: jax.Array) -> jax.Array:
     """() bool: a robot about to kick should look for the goal first. ball_dist () m,
-    ball_speed () m/s, goal_age () s since it last saw the goal it attacks."""
-    return (ball_dist < LOOK_UP_RANGE) & (ball_speed < STILL_BALL) & (goal_age > GOAL_FRESH)
+    ball_speed () m/s, goal_age () s since it last saw the goal it attacks, goal_dist ()
+    m to it (as the pose estimate has it)."""
+    return ((ball_dist < LOOK_UP_RANGE) & (ball_speed < STILL_BALL) & (goal_age > GOAL_FRESH)
+            & (goal_dist > NEAR_GOAL))
+
+
+# A ball beside the goal near its line sees the goal mouth under a narrow angle: a shot
+# from there must hold a few degrees, and a kick off by more sends the ball over the goal
+# line, out (put back 1 m toward the own goal). So a ball within ``BESIDE_DEPTH`` of the
+# goal line, wider than the mouth and seeing it under less than ``MIN_MOUTH``, is kicked
+# instead toward the point ``SETUP_DEPTH`` in front of the goal's centre: the kick rolls
+# it 1.5-1.9 m across the front of the goal, to where the mouth is wide for the next.
+BESIDE_DEPTH = 0.6  # m
+MIN_MOUTH = jnp.deg2rad(25.0)  # rad
+SETUP_DEPTH = 0.7  # m
+
+
+def mouth_angle(ball_team: jax.Array, half_length: float, goal_width: float) -> jax.Array:
+    """() rad, the angle under which a team-frame point (2,) sees the opponent goal's
+    mouth (between its posts at x = ``half_length``, y = +-``goal_width`` / 2)."""
+    posts = jnp.asarray([[half_length, goal_width / 2], [half_length, -goal_width / 2]])
+    a, b = posts[0] - ball_team, posts[1] - ball_team
+    return jnp.abs(jnp.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))
+
+
+def beside_goal(ball_team: jax.Array, half_length: float, goal_width: float) -> jax.Array:
+    """() bool: a team-frame ball (2,) beside the opponent goal near its line, where it
+    is set up in front of the goal rather than shot (see ``MIN_MOUTH``)."""
+    near_line = ball_team[0] > half_length - BESIDE_DEPTH
+    wide = jnp.abs(ball_team[1]) > goal_width / 2
+    return near_line & wide & (mouth_angle(ball_team, half_length, goal_width) < MIN_MOUTH)
+
+
+def setup_point(half_length: float) -> jax.Array:
+    """(2,) team-frame point a ball beside the goal is kicked toward."""
+    return jnp.asarray([half_length - SETUP_DEPTH, 0.0], jnp.float32)
+
+
+# The head tracks a ball within ``GONE_RANGE``; one believed there but not seen for
+# ``GONE_AFTER`` s is not there (kicked away out of view, or moved with a jump of the
+# pose estimate that carries it): the kicker looks for it instead of standing at it.
+GONE_RANGE = 0.6  # m
+GONE_AFTER = 2.0  # s
+
+
+def ball_gone(ball_dist: jax.Array, ball_age: jax.Array) -> jax.Array:
+    """() bool: the believed ball, ``ball_dist`` () m away and last seen ``ball_age`` ()
+    s ago, should have been seen by now."""
+    return (ball_dist < GONE_RANGE) & (ball_age > GONE_AFTER)
 
 
 class KickApproach(NamedTuple):
     """The striker's approach-and-kick (scalars): the walk, the kick to fire now
-    (``NO_KICK`` while still approaching), its angle (rad, robot frame) and the spot
-    error (2,) m of the ball in the robot frame."""
+    (``STRAIGHT``, or ``NO_KICK`` while still approaching), the direction it sends the
+    ball (rad, robot frame) and the spot error (2,) m of the ball in the robot frame."""
 
     walk: Walk
     kick: jax.Array
@@ -300,26 +369,22 @@ def _approach_walk(target: jax.Array, aim: jax.Array) -> Walk:
 
 def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Array
                   ) -> KickApproach:
-    """Walk to the point from which a kick sends the ball at the goal, and kick there.
+    """Walk to the point from which the forward kick sends the ball at ``goal_rel``, and
+    kick there.
 
-    ball_rel, goal_rel: (2,) robot frame, m; ball_speed () m/s. The kick is the one whose
-    direction (0 or +-45 degrees) is nearest the ball-to-goal direction, so the robot
-    turns at most 22.5 degrees. Its spot: the robot pose, turned by the remaining angle,
-    that has the ball at the kick's ``KICK_SPOT``. A robot not behind the spot (within a
-    45-degree cone behind it, along the shot) walks first to ``STANDOFF`` behind it,
-    passing beside the ball rather than through it. The kick fires when the ball is
-    within ``SPOT_TOLERANCE`` of its spot, the aim within ``AIM_TOLERANCE`` and the ball
-    slower than ``STILL_BALL``.
+    ball_rel, goal_rel: (2,) robot frame, m; ball_speed () m/s. The kick's spot: the
+    robot pose, turned to face along the ball-to-goal line, that has the ball at
+    ``KICK_SPOT``. A robot not behind the spot (within a 45-degree cone behind it, along
+    the shot) walks first to ``STANDOFF`` behind it, passing beside the ball rather than
+    through it. The kick fires when the ball is within ``SPOT_TOLERANCE`` of its spot,
+    the direction it would go (``KICK_TURN``) within ``AIM_TOLERANCE`` of the shot and
+    the ball slower than ``STILL_BALL``; the angle returned is that direction.
     """
     to_goal = goal_rel - ball_rel
-    shot = jnp.arctan2(to_goal[1], to_goal[0])
-    pick = jnp.where(jnp.abs(shot) <= jnp.pi / 8, 0, jnp.where(shot > 0, 1, 2))
-    kick, spot, tolerance = APPROACH_KICKS[pick], KICK_SPOT[pick], SPOT_TOLERANCE[pick]
-    aim = wrap_angle(shot - KICK_ANGLE[kick])  # the robot's turn still needed
+    shot = jnp.arctan2(to_goal[1], to_goal[0])  # also the robot's turn still needed
     # Kick frame: origin at the ball, x along the shot.
-    to_kick = _rot(-shot)
-    robot_k = to_kick @ -ball_rel
-    spot_k = _rot(KICK_ANGLE[kick]).T @ -spot
+    robot_k = _rot(-shot) @ -ball_rel
+    spot_k = -KICK_SPOT
     offset = robot_k - spot_k
     behind = -offset[0] >= jnp.abs(offset[1]) - 0.03
     side = jnp.where(robot_k[1] >= 0, 1.0, -1.0)
@@ -328,9 +393,11 @@ def approach_kick(ball_rel: jax.Array, goal_rel: jax.Array, ball_speed: jax.Arra
                           jnp.where(beside, side * 0.3, spot_k[1])])
     target_k = jnp.where(behind, spot_k, waypoint)
     target = ball_rel + _rot(shot) @ target_k
-    walk = _approach_walk(target, aim)
-    error = ball_rel - spot
-    ready = (jnp.all(jnp.abs(error) <= tolerance) & (jnp.abs(aim) <= AIM_TOLERANCE)
+    walk = _approach_walk(target, shot)
+    error = ball_rel - KICK_SPOT
+    direction = KICK_TURN * error[1]  # where the kick would send the ball from here
+    ready = (jnp.all(jnp.abs(error) <= SPOT_TOLERANCE)
+             & (jnp.abs(wrap_angle(shot - direction)) <= AIM_TOLERANCE)
              & (ball_speed < STILL_BALL))
-    return KickApproach(walk, jnp.where(ready, kick, NO_KICK).astype(jnp.int32),
-                        KICK_ANGLE[kick], error)
+    return KickApproach(walk, jnp.where(ready, STRAIGHT, NO_KICK).astype(jnp.int32),
+                        direction, error)
