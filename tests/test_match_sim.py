@@ -54,8 +54,8 @@ SCRIPTS = {  # match index: (ball_xy, ball_vel, half)
 SHOT_XY, SHOT_VEL = [1.2, 0.2], [1.8, 0.0]  # reaches the goal line after about 1 s
 # Match 10: team 0's robot 1 stands with the ball on its forward kick's spot (beside the
 # chin box), aiming at the +x goal; its teammates are parked, team 1 is off.
-KICKER_POSE = [1.0, -float(bh.KICK_SPOT[bh.STRAIGHT, 1]), 0.0]
-KICKER_BALL = [1.0 + float(bh.KICK_SPOT[bh.STRAIGHT, 0]), 0.0]
+KICKER_POSE = [1.0, -float(bh.KICK_SPOT[1]), 0.0]
+KICKER_BALL = [1.0 + float(bh.KICK_SPOT[0]), 0.0]
 NUM_MATCHES = 3 + len(SCRIPTS) + 3
 
 
@@ -145,7 +145,7 @@ def test_the_kick_play_kicks_the_ball_from_its_spot(outcome):
     # kick's spot kicks it at the goal, where the ball lies (no grab: the spot is outside
     # the chin box); the calibrated straight kick rolls it about 1.7 m.
     assert CFG.play == "kick" and not bool(bh.holds_ball(
-        jnp.asarray(bh.KICK_SPOT[bh.STRAIGHT]), jnp.asarray(True)))
+        jnp.asarray(bh.KICK_SPOT), jnp.asarray(True)))
     ball = np.asarray(outcome["trace"].ball_xy[10])
     assert int(outcome["final"].stats.kicks[10, 0]) >= 1
     assert int(outcome["final"].stats.possession_ticks[10].sum()) == 0

@@ -198,22 +198,21 @@ def ball_in_chin(poses: jax.Array, ball_xy: jax.Array) -> jax.Array:
     return jax.vmap(bh.holds_ball, in_axes=(0, None))(rel, jnp.asarray(True))
 
 
-# How far the true ball may lie from a kick's spot (``behaviors.KICK_SPOT``), along and
-# across the heading (m), for the kick to meet it: the physics sweep behind the spots
-# still sends the forward kick off 2 cm along or across its spot (turned about 18
-# degrees a cm across), the side kicks 1-2 cm off theirs.
+# How far the true ball may lie from the approach kick's spot (``behaviors.KICK_SPOT``),
+# along and across the heading (m), for the forward kick to meet it: the physics sweep
+# behind the spot still sends it off 2 cm along or across (turned about 18 degrees a cm
+# across).
 SPOT_REACH = (0.03, 0.025)
 
 
 def ball_in_reach(poses: jax.Array, ball_xy: jax.Array, kick: jax.Array) -> jax.Array:
     """(8,) bool: the true ball is where each robot's kick ``kick`` (8,) int32 meets it:
-    under the chin (every kick), or near the spot of the approach-and-kick play's
-    forward and side kicks (``behaviors.KICK_SPOT``, which lie beside the chin box)."""
+    under the chin (every kick), or for the forward kick near the approach-and-kick
+    play's spot (``behaviors.KICK_SPOT``, beside the chin box)."""
     rel = jax.vmap(wmlib.to_robot, in_axes=(0, None))(poses, ball_xy)
-    spot_kick = kick[:, None] == bh.APPROACH_KICKS[None, :]  # (8, 3)
-    off = jnp.abs(rel[:, None, :] - bh.KICK_SPOT[None])  # (8, 3, 2)
-    at_spot = spot_kick & (off[..., 0] <= SPOT_REACH[0]) & (off[..., 1] <= SPOT_REACH[1])
-    return ball_in_chin(poses, ball_xy) | jnp.any(at_spot, axis=1)
+    off = jnp.abs(rel - bh.KICK_SPOT)  # (8, 2)
+    at_spot = (kick == bh.STRAIGHT) & (off[:, 0] <= SPOT_REACH[0]) & (off[:, 1] <= SPOT_REACH[1])
+    return ball_in_chin(poses, ball_xy) | at_spot
 
 
 def first_true(mask: jax.Array, priority: jax.Array) -> tuple[jax.Array, jax.Array]:
