@@ -105,18 +105,22 @@ def _stack(trees):
 
 class LoopRobots:
     """The closed loop of every robot in one live world (see the module docstring).
-    ``teams``, ``strategies``: per robot; ``tables``: the robots' vision tables."""
+    ``teams``, ``strategies``: per robot; ``tables``: the robots' vision tables;
+    ``play``: the play of the robot going for the ball (``player.PLAYS``; "kick", as in the
+    physics matches, since the walk with the ball under the chin is too slow to dribble)."""
 
     def __init__(self, data: mujoco.MjData, teams, strategies, tables, key: jax.Array,
-                 localization: str = "plpdl", localization_size: int = 32):
+                 localization: str = "plpdl", localization_size: int = 32,
+                 play: str = "kick"):
         self.c = compiled(tuple(teams), localization, localization_size, tables)
         self.teams = list(teams)
         self.strategies = list(strategies)
+        self.play = play
         self.player_index = np.zeros(len(teams), np.int32)
         for team in set(teams):  # 0 starts as the goalie: the first robot of its team
             members = [i for i, t in enumerate(teams) if t == team]
             self.player_index[members] = np.arange(len(members))
-        params = _stack([pl.named_strategy(s if s in PLAYER_STRATEGIES else "fuzzy_tsd")
+        params = _stack([self._strategy(s if s in PLAYER_STRATEGIES else "fuzzy_tsd")
                          for s in strategies])
         phys = self._phys(data)
         self.state = self.c.init(key[None], self.c.physics.kinematics(phys),
@@ -128,6 +132,9 @@ class LoopRobots:
         mujoco.mj_getState(data.model, data, out[0], self.c.physics.spec)
         return out
 
+    def _strategy(self, name: str) -> pl.StrategyParams:
+        return pl.with_play(pl.named_strategy(name), self.play)
+
     def closed_loop(self, i: int) -> bool:
         return self.strategies[i] in PLAYER_STRATEGIES
 
@@ -136,7 +143,7 @@ class LoopRobots:
         belief; a scripted one overrides its commands)."""
         self.strategies[i] = name
         if name in PLAYER_STRATEGIES:
-            new = pl.named_strategy(name)
+            new = self._strategy(name)
             agents = self.state.agents
             strategy = jax.tree.map(lambda a, b: a.at[0, i].set(b), agents.strategy, new)
             self.state = self.state.replace(agents=agents.replace(strategy=strategy))
