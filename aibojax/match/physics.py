@@ -70,7 +70,11 @@ class PhysicsMatchConfig:
     may stay fallen (its get-up skills take at most about 4 s) before the referee
     removes it for removal_seconds. physics: the scene's physics settings
     (``aibojax.sim.scene.SCENE_SETTINGS``): "scene_fast" (Newton) for C MuJoCo on the CPU,
-    "scene_cg" (conjugate gradients, no nv x nv factorization) for MJX on accelerators."""
+    "scene_cg" (conjugate gradients, no nv x nv factorization) for MJX on accelerators.
+    play: what the robot going for the ball does, for every strategy
+    (``MatchConfig.play``): "kick" (default) walks behind the ball and kicks it at the
+    goal from the kick's spot; "dribble" takes it under the chin and walks it in (which
+    this physics' walk hardly can: about 0.1 m/s, and it walks over the ball)."""
 
     per_side: int = field(default=2, metadata=in_range(1, 4))
     half_seconds: float = field(default=600.0, metadata=positive())
@@ -82,6 +86,7 @@ class PhysicsMatchConfig:
     down_seconds: float = field(default=8.0, metadata=positive())
     removal_seconds: float = field(default=referee.REMOVAL_SECONDS, metadata=positive())
     physics: str = field(default="scene_fast", metadata=one_of(*SCENE_SETTINGS))
+    play: str = field(default="kick", metadata=one_of(*pl.PLAYS))
 
     @property
     def num_robots(self) -> int:
@@ -278,7 +283,8 @@ class PhysicsMatch:
 
     def params(self, team0: pl.StrategyParams, team1: pl.StrategyParams,
                seed: int = 0, robot_off=None, radio_off=None) -> MatchParams:
-        """One match's params; ``robot_off``, ``radio_off``: (R,) bool (default none)."""
+        """One match's params; ``robot_off``, ``radio_off``: (R,) bool (default none).
+        Both teams play the config's ``play`` (their ``approach_kick`` is set from it)."""
         c = self.cfg.comm
         n = self.cfg.num_robots
         masks = {}
@@ -288,7 +294,9 @@ class PhysicsMatch:
                 raise ValueError(f"{name} must have shape ({n},), got {m.shape}")
             masks[name] = jnp.asarray(m)
         return MatchParams(
-            teams=jax.tree.map(lambda a, b: jnp.stack([a, b]), team0, team1),
+            teams=jax.tree.map(lambda a, b: jnp.stack([a, b]),
+                               pl.with_play(team0, self.cfg.play),
+                               pl.with_play(team1, self.cfg.play)),
             seeds=jnp.asarray([2 * seed, 2 * seed + 1], jnp.uint32),
             channel=chlib.channel_params(loss_prob=c.loss_prob,
                                          bit_error_rate=c.bit_error_rate,
@@ -299,11 +307,14 @@ class PhysicsMatch:
         """Every robot's strategy params, leading axis (R,)."""
         return jax.tree.map(lambda x: x[self.team], params.teams)
 
-    def kickoff_qpos(self) -> np.ndarray:
-        """(nq,) the first kick-off (team 0 kicks off), everybody standing."""
+    def first_kickoff_poses(self) -> np.ndarray:
+        """(R, 3) every robot's place at the first kick-off (team 0 kicks off)."""
         with jax.ensure_compile_time_eval():
-            poses = np.asarray(kickoff_poses(jnp.int32(0), jnp.int32(0), self.cfg.per_side))
-        return self.world.scene.place(poses, np.zeros(2))
+            return np.asarray(kickoff_poses(jnp.int32(0), jnp.int32(0), self.cfg.per_side))
+
+    def kickoff_qpos(self) -> np.ndarray:
+        """(nq,) the first kick-off, everybody standing."""
+        return self.world.scene.place(self.first_kickoff_poses(), np.zeros(2))
 
     def init_ref_comm(self, params: MatchParams, agents) -> tuple[RefState, CommState]:
         n = self.cfg.num_robots
@@ -317,8 +328,10 @@ class PhysicsMatch:
         return ref, comm
 
     def init(self, key: jax.Array, params: MatchParams) -> MatchState:
-        """MJX path: the first kick-off."""
-        state = loop.init_state(self.world, key, self.kickoff_qpos(), self.strategies(params))
+        """MJX path: the first kick-off; the robots placed for it know where they stand
+        (their localization starts there)."""
+        state = loop.init_state(self.world, key, self.kickoff_qpos(), self.strategies(params),
+                                jnp.asarray(self.first_kickoff_poses()))
         ref, comm = self.init_ref_comm(params, state.agents)
         return MatchState(loop=state, ref=ref, comm=comm)
 
@@ -434,8 +447,9 @@ def snapshot(match: PhysicsMatch, state: loop.LoopState, ref: RefState,
 def _compiled(match: PhysicsMatch):
     """Jitted, match-batched pieces of the C MuJoCo path (compiled once per match)."""
     world = match.world
-    init = jax.jit(jax.vmap(
-        lambda k, d, p: loop.init_robots(world, k, d, match.strategies(p))))
+    # Robots placed where the match starts know where they stand.
+    init = jax.jit(jax.vmap(lambda k, d, p: loop.init_robots(
+        world, k, d, match.strategies(p), loop.data_poses(world, d))))
     init_rc = jax.jit(jax.vmap(match.init_ref_comm))
     tick = jax.jit(jax.vmap(match.tick))
     judge_ = jax.jit(jax.vmap(match.judge))
@@ -450,7 +464,8 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
                frames: int | None = None, replay_every: int = 0, progress: bool = True):
     """W matches through C MuJoCo (``closed_loop.MujocoPhysics``) from ``keys`` (W,) and
     ``params`` (leading axis W): the same frames as ``PhysicsMatch.step`` on MJX.
-    Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv); plays
+    Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv), the
+    robots' localization where they stand; plays
     ``frames`` camera frames (default both halves). Returns (the referee's books
     RefState (W,) as NumPy, replay records {field: (W, T, ...)} after frames
     ``replay_every``, 2 ``replay_every``, ... and the last, or None when 0)."""

@@ -198,6 +198,23 @@ def ball_in_chin(poses: jax.Array, ball_xy: jax.Array) -> jax.Array:
     return jax.vmap(bh.holds_ball, in_axes=(0, None))(rel, jnp.asarray(True))
 
 
+# How far the true ball may lie from the approach kick's spot (``behaviors.KICK_SPOT``),
+# along and across the heading (m), for the forward kick to meet it: the physics sweep
+# behind the spot still sends it off 2 cm along or across (turned about 18 degrees a cm
+# across).
+SPOT_REACH = (0.03, 0.025)
+
+
+def ball_in_reach(poses: jax.Array, ball_xy: jax.Array, kick: jax.Array) -> jax.Array:
+    """(8,) bool: the true ball is where each robot's kick ``kick`` (8,) int32 meets it:
+    under the chin (every kick), or for the forward kick near the approach-and-kick
+    play's spot (``behaviors.KICK_SPOT``, beside the chin box)."""
+    rel = jax.vmap(wmlib.to_robot, in_axes=(0, None))(poses, ball_xy)
+    off = jnp.abs(rel - bh.KICK_SPOT)  # (8, 2)
+    at_spot = (kick == bh.STRAIGHT) & (off[:, 0] <= SPOT_REACH[0]) & (off[:, 1] <= SPOT_REACH[1])
+    return ball_in_chin(poses, ball_xy) | at_spot
+
+
 def first_true(mask: jax.Array, priority: jax.Array) -> tuple[jax.Array, jax.Array]:
     """(any, index) of the entry of ``mask`` with the lowest ``priority``."""
     idx = jnp.argmin(jnp.where(mask, priority, jnp.inf))
