@@ -16,8 +16,9 @@ sensing (PLPDL's ``request_sensing``) the head sweeps for landmarks while the ro
 on with what it decided, except when the ball is near (``track_ball_within``): then the
 head keeps tracking the ball. A robot whose estimate has spread wider than
 ``lost_spread`` for ``lost_after`` s is lost: the head sweeps, the robot turns in place to
-bring landmarks into view (unless it knows where the ball is: then it plays the ball,
-its head scanning while the ball is not near), and the
+bring landmarks into view (unless it knows where the ball is and its player plays the
+ball, ``lost_plays_ball``: then it plays the ball, its head scanning while the ball is
+not near), and the
 belief's pose reliability is zero. (PLPDL's spread comes and goes with each frame's
 sensor densities mixed in, wider than the error: over 1 m in about 40% of the frames of
 a walk whose error stays near 0.1 m; a moment's spread is no reason to stop.) Otherwise
@@ -67,7 +68,10 @@ class AgentConfig:
     counts itself lost.
     track_ball_within: m, a ball this near keeps the head on it whatever localization
     asks. scan_period: s, one sweep of the landmark scan; scan_turn: turn fraction while
-    lost. frame_period: s between ticks.
+    lost. lost_plays_ball: a lost robot that knows where the ball is plays it rather than
+    stopping to turn (off for a player that does not play the ball, such as the waypoint
+    walk of the localization scenarios: lost, it would walk on blind). frame_period: s
+    between ticks.
     """
 
     localization: str = "plpdl"
@@ -77,6 +81,7 @@ class AgentConfig:
     track_ball_within: float = 0.6
     scan_period: float = 2.0
     scan_turn: float = 0.2  # the learned walk turns the wrong way beyond about 0.2
+    lost_plays_ball: bool = True
     frame_period: float = CAMERA_PERIOD
 
 
@@ -187,7 +192,8 @@ class Agent:
         wm = getattr(belief, "wm", belief)  # players may wrap the world model in their belief
         ball_known = wmlib.usable(wm)[wmlib.BALL]
         ball_near = ball_known & (jnp.linalg.norm(wm.rel[wmlib.BALL]) < cfg.track_ball_within)
-        command = _active_perception(command, lost & ~ball_known, sensing & ~ball_near,
+        plays_ball = ball_known & cfg.lost_plays_ball
+        command = _active_perception(command, lost & ~plays_ball, sensing & ~ball_near,
                                      game.time, cfg)
         # The head follows the ball unless it scans (for landmarks or for the ball).
         track = ball_known & ~command.looking

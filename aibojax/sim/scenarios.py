@@ -193,7 +193,8 @@ def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
     agent = make_agent(player, load_default_tables(),
                        AgentConfig(localization=cfg.localization,
                                    localization_size=cfg.localization_size,
-                                   lost_spread=cfg.lost_spread))
+                                   lost_spread=cfg.lost_spread,
+                                   lost_plays_ball=cfg.name not in ("localize", "kidnap")))
     return loop.LoopWorld.create(build_scene(1), agent, learned_controller(),
                                  odometry=cfg.odometry)
 
