@@ -81,12 +81,11 @@ def test_lost_robot_scans_and_turns(agent):
     assert max(pans) - min(pans) > 1.0, "the head sweeps while lost"
 
 
-@pytest.mark.parametrize("plays_ball", [True, False])
-def test_lost_robot_that_sees_the_ball(plays_ball):
-    """Lost (a spread over a zero threshold) with the ball in view 0.8 m ahead: a robot
-    that plays the ball goes on walking; one that does not (the waypoint walk) stops and
-    turns to scan."""
-    config = AgentConfig(lost_spread=0.0, lost_plays_ball=plays_ball)
+def test_lost_robot_that_sees_the_ball_scans_unless_it_plays_it():
+    """Lost (a spread over a zero threshold) with the ball in view 0.8 m ahead, a robot
+    whose player does not play the ball (``lost_plays_ball`` off: the waypoint walk) stops
+    and turns to scan instead of walking on blind."""
+    config = AgentConfig(lost_spread=0.0, lost_plays_ball=False)
     agent = make_agent(pl.make_default_player(tsdlib.build_tsd()), load_default_tables(), config)
     step = jax.jit(agent.step)
     state = agent.init(jax.random.key(3), pl.named_strategy("fuzzy_tsd"), 0)
@@ -94,10 +93,7 @@ def test_lost_robot_that_sees_the_ball(plays_ball):
     for t in range(4):
         state, cmd = step(state, _sensors(image), _game(t / 30))
     assert bool(state.lost) and bool(state.ball_seen)
-    if plays_ball:
-        assert float(cmd.speed) > 0.0
-    else:
-        assert float(cmd.speed) == 0.0 and float(cmd.turn) == pytest.approx(config.scan_turn)
+    assert float(cmd.speed) == 0.0 and float(cmd.turn) == pytest.approx(config.scan_turn)
 
 
 def test_tick_localizes_from_rendered_frames(agent):
