@@ -114,13 +114,19 @@ def rolling_ball(scene) -> tuple[np.ndarray, np.ndarray]:
     return qpos, qvel
 
 
-def mjx_scene(scene, batch: int, steps: int) -> dict:
+def rolling_ball_batch(scene, batch: int):
+    """(MJX model, ``batch`` copies of the ``rolling_ball`` state as mjx.Data, the
+    vmapped ``mjx.step``)."""
     mx = mjx.put_model(scene.model)
     qpos, qvel = rolling_ball(scene)
     data = mjx.make_data(mx).replace(qpos=jnp.asarray(qpos), qvel=jnp.asarray(qvel),
                                      ctrl=jnp.asarray(scene.stand_ctrl))
     batched = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), data)
-    step = jax.vmap(lambda d: mjx.step(mx, d))
+    return mx, batched, jax.vmap(lambda d: mjx.step(mx, d))
+
+
+def mjx_scene(scene, batch: int, steps: int) -> dict:
+    _, batched, step = rolling_ball_batch(scene, batch)
 
     def run(d):
         d = jax.lax.fori_loop(0, steps, lambda _, x: step(x), d)
@@ -231,12 +237,9 @@ def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int,
     """Structure and XLA cost per robot of ``steps`` MJX steps of ``worlds`` worlds of
     ``scene`` from the standing state, the ball rolling; with the compiled program and its
     input for the timing."""
-    mx = mjx.put_model(scene.model)
+    mx, batched, step = rolling_ball_batch(scene, worlds)
     qpos, qvel = rolling_ball(scene)
-    data = mjx.make_data(mx).replace(qpos=jnp.asarray(qpos), qvel=jnp.asarray(qvel),
-                                     ctrl=jnp.asarray(scene.stand_ctrl))
-    batched = jax.tree.map(lambda x: jnp.broadcast_to(x, (worlds, *x.shape)), data)
-    step = jax.vmap(lambda d: mjx.step(mx, d))
+    data = jax.tree.map(lambda x: x[0], batched)
 
     def run(d):
         return jax.lax.fori_loop(0, steps, lambda _, x: step(x), d).qpos

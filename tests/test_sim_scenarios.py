@@ -58,11 +58,12 @@ def test_closed_loop_with_every_stage_real():
 
 def test_striker_kicks_the_ball_at_the_goal_and_scores():
     """The true-pose oracle (the decision and motion on their own), four worlds of the
-    striker start, 10 s: every robot walks behind the ball and kicks it at least 1 m
+    striker start, 12 s: every robot walks behind the ball and kicks it at least 1 m
     toward the goal, walks after it and kicks again, and at least two score (measured:
-    two, median 7.6 s; the look-ups for the goal and the set-up kicks of balls beside it
-    make goals later, 7 of 8 within 20 s, eval/RESULTS.md)."""
-    cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=10.0,
+    two, at 6.3 and 9.5 s, the other two at 16.6 and 17.7 s; the look-ups for the goal
+    and the set-up kicks of balls beside it make goals later, 7 of 8 within 20 s,
+    eval/RESULTS.md). 12 s, not 10, so the second goal has 2.5 s of margin."""
+    cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=12.0,
                             physics="mujoco", localization="oracle", stop_scored=True)
     trace = sc.run(cfg, progress=False)
     result = sc.summarize(cfg, trace)
