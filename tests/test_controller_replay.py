@@ -189,16 +189,21 @@ def test_walk_episode_plays_the_walk_c_mujoco_walked(tmp_path):
 
 
 def test_scenario_trace_versions(tmp_path):
-    """A schema-1 trace (no header: the recorded loop inputs in tests/data) loads with the
-    fields schema 2 added as None; a header of another version is refused, naming it."""
+    """A schema-1 trace (no header, without the fields schema 2 added; built here from
+    the recorded loop inputs in tests/data) loads with those fields None; a header of
+    another version is refused, naming it."""
     from pathlib import Path
 
     from aibojax.sim import scenarios as sc
 
-    old = sc.load_trace(Path(__file__).parent / "data" / "loop_kidnap_plpdl.npz")
+    arrays = read_npz(Path(__file__).parent / "data" / "loop_kidnap_plpdl.npz")
+    arrays.pop("header", None)
+    schema_1 = tmp_path / "v1.npz"
+    np.savez(schema_1, **{k: v for k, v in arrays.items()
+                          if k.split(".")[1] not in sc.SCHEMA_2_FIELDS})
+    old = sc.load_trace(schema_1)
     assert old.kick is None and old.out is None and old.ball_belief is None
     assert old.pose.shape[-1] == 3 and old.odometry.shape == old.pose.shape
-    arrays = read_npz(Path(__file__).parent / "data" / "loop_kidnap_plpdl.npz")
     newer = tmp_path / "v7.npz"
     write_npz_with_header(newer, arrays, {"format": sc.TRACE_FORMAT, "schema_version": 7})
     with pytest.raises(TableError, match="schema_version"):
