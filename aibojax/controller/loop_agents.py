@@ -112,16 +112,17 @@ class LoopRobots:
     def __init__(self, data: mujoco.MjData, teams, strategies, tables, key: jax.Array,
                  localization: str = "plpdl", localization_size: int = 32,
                  play: str = "kick"):
-        self.c = compiled(tuple(teams), localization, localization_size, tables)
         self.teams = list(teams)
         self.strategies = list(strategies)
         self.play = play
+        # Before the compile, so a bad play is refused at once.
+        params = _stack([self._strategy(s if s in PLAYER_STRATEGIES else "fuzzy_tsd")
+                         for s in strategies])
+        self.c = compiled(tuple(teams), localization, localization_size, tables)
         self.player_index = np.zeros(len(teams), np.int32)
         for team in set(teams):  # 0 starts as the goalie: the first robot of its team
             members = [i for i, t in enumerate(teams) if t == team]
             self.player_index[members] = np.arange(len(members))
-        params = _stack([self._strategy(s if s in PLAYER_STRATEGIES else "fuzzy_tsd")
-                         for s in strategies])
         phys = self._phys(data)
         self.state = self.c.init(key[None], self.c.physics.kinematics(phys),
                                  jax.tree.map(lambda x: x[None], params))
