@@ -1,8 +1,9 @@
 """PLPDL and the field's symmetry: lines and corners alone never flip the belief to the
-mirror-image pose, and a coloured goal post flips a mirrored belief back.
+mirror-image pose, and a coloured goal post flips a mirrored belief back; a goal's two
+posts, which look alike, do not spread a sure belief.
 
 The field looks the same from (x, y, theta) and from (-x, -y, theta + pi) as far as its
-lines and corners go. One compiled batched step serves both tests.
+lines and corners go. One compiled batched step serves every test.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from aibojax.agent import AgentConfig
 from aibojax.localization import LocalizationParams, SensorSim, make_localizer
 from aibojax.localization import scenario as sc
 from aibojax.localization.observation import (
@@ -177,3 +179,31 @@ def test_a_misread_corner_and_a_goal_post_do_not_move_a_right_belief():
         state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(200 + t))
         to_truth, _ = _errors(est, truth)
         assert np.all(to_truth < 0.3), (t, to_truth)
+
+
+def test_two_far_goal_posts_keep_a_placed_robot_sure_of_its_pose():
+    """Robots placed for a kick-off (four places 1.0 to 3.0 m before the sky-blue goal,
+    facing it) know where they stand and see both its posts, exactly, for 2 s, standing
+    still. Which post is which the colour does not say, and from there the pair fixes
+    the heading and the position across only to 0.6 rad and 1.9 m (std): mixed in at
+    full share, those values took the spread from 0.1 m to 1.9 m within four frames,
+    and in a 4v4 match the robots counted themselves lost in 74% of their frames. Here
+    the spread stays under the robot's lost threshold (``AgentConfig.lost_spread``,
+    0.5 m) and the estimate within 0.15 m in every frame."""
+    loc, init, step = _compiled()
+    estimate = jax.jit(jax.vmap(loc.estimate))
+    truth = jnp.array([[-0.3, 0.0, 0.0], [-1.2, -0.6, 0.0], [-1.5, 0.5, 0.0],
+                       [-0.8, 0.0, 0.1]])
+    posts = jnp.array([[2.7, -0.4], [2.7, 0.4]])
+    dist, bearing = jax.vmap(lambda p: range_bearing(p, posts))(truth)
+    p = empty_percepts()
+    seen = jax.vmap(lambda d, b: p.replace(
+        lm_kind=p.lm_kind.at[:2].set(SKY_BLUE), lm_dist=p.lm_dist.at[:2].set(d),
+        lm_bearing=p.lm_bearing.at[:2].set(b), lm_valid=p.lm_valid.at[:2].set(True)))(
+            dist, bearing)
+    state = init(truth)
+    for t in range(STEPS):
+        state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(300 + t))
+        spread = np.asarray(estimate(state)[1])
+        assert np.all(spread[:, :2].max(1) < AgentConfig().lost_spread), (t, spread)
+        assert np.all(_errors(est, truth)[0] < 0.15), (t, est)

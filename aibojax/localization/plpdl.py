@@ -349,7 +349,7 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
     prm = state.params
     p = sanitize_percepts(percepts)
     identified = jnp.any(p.lm_valid)
-    xs, ys, ts, hyp, supported, pose, _ = _implied_values(state, p, features, identified)
+    xs, ys, ts, hyp, supported, pose, spread = _implied_values(state, p, features, identified)
     # a fix: a full pose that the beacons and goals seen support
     fix = (hyp.weight > 0.5) & supported
     fixes_pose = identified & jnp.any(fix)
@@ -381,17 +381,42 @@ def sensor_update(state: PLPDLState, percepts: LandmarkObservations, key: jax.Ar
         return jnp.concatenate([jnp.where(kidnapped, hyp.weight * supported, w[:n]),
                                 w[n:] * keep])
 
-    def mix(d, c, sg, w):
-        return _mix_in(d, c, sg, w, belief, reset | kidnapped)
+    def mix(d, c, sg, w, mean, spread, circular=False):
+        # A belief that is kept takes each value as a measurement of its main cluster
+        # (``_fused``); a replaced one takes the values as they are.
+        replace = reset | kidnapped
+        fc, fs = _fused(c, sg, mean, spread, circular)
+        return _mix_in(d, jnp.where(replace, c, fc), jnp.where(replace, sg, fs), w, belief,
+                       replace)
 
     xy = jax.vmap(mix)(
         _pair(state.x, state.y), jnp.stack([xs[0], ys[0]]), jnp.stack([xs[1], ys[1]]),
-        jnp.stack([weights(xs[2]), weights(ys[2])]))
-    new = _simplified(state, xy, mix(state.theta, ts[0], ts[1], weights(ts[2])), cfg)
+        jnp.stack([weights(xs[2]), weights(ys[2])]), pose[:2], spread[:2])
+    new = _simplified(state, xy, mix(state.theta, ts[0], ts[1], weights(ts[2]), pose[2],
+                                     spread[2], circular=True), cfg)
     new = new.replace(mismatch=jnp.where(kidnapped, 0.0, mismatch))
     new = new.replace(request_sensing=_too_spread(new))
     # nothing seen: the state stays exactly as it was (not merely the same functions)
     return jax.tree.map(lambda a, b: jnp.where(seen > 0, a, b), new, state)
+
+
+def _fused(centers: jax.Array, sigmas: jax.Array, mean: jax.Array, spread: jax.Array,
+           circular: bool = False) -> tuple[jax.Array, jax.Array]:
+    """Implied values (centers, sigmas (V,)) of one variable as measurements of a main
+    cluster (mean, std ``spread`` ()): the product of two Gaussians, each value moved
+    toward the mean and narrowed, by the gain k = spread^2 / (spread^2 + sigma^2).
+
+    The report's update mixes the sensor density in (equation 5-6). Mixed in as it is,
+    a value wider than the cluster can only widen the belief, however well it agrees:
+    two goal posts seen from a kick-off place 3 m away imply the heading and the
+    position across to 0.6 rad and 1.9 m (std; which post is which the colour does not
+    say), and mixing them in took a robot standing at its known place from a spread of
+    0.1 m to 1.9 m within four frames. Their product with the cluster is never wider
+    than it; a precise value (a lost belief) is left almost as it is."""
+    k = spread ** 2 / jnp.maximum(spread ** 2 + sigmas ** 2, 1e-12)
+    off = wrap_angle(centers - mean) if circular else centers - mean
+    moved = mean + k * off
+    return (wrap_angle(moved) if circular else moved), jnp.sqrt(k) * sigmas
 
 
 def memory_bytes(cfg: PLPDLConfig) -> int:

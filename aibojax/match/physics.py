@@ -461,12 +461,15 @@ def _compiled(match: PhysicsMatch):
 
 def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
                qpos: np.ndarray | None = None, qvel: np.ndarray | None = None,
-               frames: int | None = None, replay_every: int = 0, progress: bool = True):
+               frames: int | None = None, replay_every: int = 0, progress: bool = True,
+               observe=None):
     """W matches through C MuJoCo (``closed_loop.MujocoPhysics``) from ``keys`` (W,) and
     ``params`` (leading axis W): the same frames as ``PhysicsMatch.step`` on MJX.
     Starts at the first kick-off, or from ``qpos`` (W, nq) / ``qvel`` (W, nv), the
     robots' localization where they stand; plays
-    ``frames`` camera frames (default both halves). Returns (the referee's books
+    ``frames`` camera frames (default both halves). ``observe(state, ref)``, if given, is
+    called with the robots' state (W, ...) and the referee's book after every frame, the
+    referee's teleports done (for diagnostics; it changes nothing). Returns (the referee's books
     RefState (W,) as NumPy, replay records {field: (W, T, ...)} after frames
     ``replay_every``, 2 ``replay_every``, ... and the last, or None when 0)."""
     init, init_rc, tick, judge_, apply, reset, snap, physics = _compiled(match)
@@ -498,6 +501,8 @@ def run_mujoco(match: PhysicsMatch, keys: jax.Array, params: MatchParams,
             phys = phys.copy()
             phys[:, 1:1 + nq], phys[:, 1 + nq:1 + nq + nv] = np.asarray(q), np.asarray(v)
             state = reset(state.replace(data=physics.kinematics(phys)), ev)
+        if observe is not None:
+            observe(state, ref)
         if replay_every and ((k + 1) % replay_every == 0 or k + 1 == total):
             records.append(jax.tree.map(np.asarray, snap(state, ref, comm)))
     ref = jax.tree.map(np.asarray, ref)
