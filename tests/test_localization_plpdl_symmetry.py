@@ -1,6 +1,7 @@
 """PLPDL and the field's symmetry: lines and corners alone never flip the belief to the
 mirror-image pose, and a coloured goal post flips a mirrored belief back; a goal's two
-posts, which look alike, do not spread a sure belief.
+posts, which look alike, do not spread a sure belief, and one beacon a frame narrows a
+spread one.
 
 The field looks the same from (x, y, theta) and from (-x, -y, theta + pi) as far as its
 lines and corners go. One compiled batched step serves every test.
@@ -15,7 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax.agent import AgentConfig
-from aibojax.localization import LocalizationParams, SensorSim, make_localizer
+from aibojax.field import beacon_positions
+from aibojax.localization import LocalizationParams, SensorSim, make_localizer, plpdl
 from aibojax.localization import scenario as sc
 from aibojax.localization.observation import (
     empty_percepts,
@@ -207,3 +209,36 @@ def test_two_far_goal_posts_keep_a_placed_robot_sure_of_its_pose():
         spread = np.asarray(estimate(state)[1])
         assert np.all(spread[:, :2].max(1) < AgentConfig().lost_spread), (t, spread)
         assert np.all(_errors(est, truth)[0] < 0.15), (t, est)
+
+
+def test_one_beacon_a_frame_narrows_a_spread_belief():
+    """A belief 0.6 m and 0.6 rad wide (std; past the robot's lost threshold), centred
+    0.28 m and 0.1 rad off the truth, sees one beacon a frame, exactly (two beacons in
+    turn, 0.5 s each), standing still, in four places. One beacon gives no full pose;
+    it gives the heading from the position and the position from the heading. When
+    the heading needed a position spread under 0.5 m and the position a heading spread
+    under 0.25 rad, neither came and the belief stayed 0.6 wide for 3 s (a robot in a
+    4v4 match stayed lost so for seconds with its estimate right). Within 2 s here the
+    spread is under the lost threshold and the estimate within 0.15 m."""
+    loc, _, step = _compiled()
+    estimate = jax.jit(jax.vmap(loc.estimate))
+    truth = jnp.array([[0.5, 0.6, 0.3], [-1.0, 0.2, 2.0], [1.2, -0.5, -1.0],
+                       [-0.4, -0.8, -2.5]])
+    start = truth + jnp.array([0.2, -0.2, 0.1])
+    state = jax.vmap(lambda p: plpdl.init(None, LocalizationParams(), p, sigma=0.6,
+                                          cfg=plpdl.PLPDLConfig(24),
+                                          features=loc.features))(start)
+    assert np.all(np.asarray(estimate(state)[1]) > 0.55)
+    beacons = beacon_positions()
+    p = empty_percepts()
+    for t in range(STEPS):
+        k = (1, 3)[(t // 15) % 2]
+        dist, bearing = jax.vmap(lambda q, k=k: range_bearing(q, beacons[k]))(truth)
+        seen = jax.vmap(lambda d, b, k=k: p.replace(
+            lm_kind=p.lm_kind.at[0].set(k), lm_dist=p.lm_dist.at[0].set(d),
+            lm_bearing=p.lm_bearing.at[0].set(b), lm_valid=p.lm_valid.at[0].set(True)))(
+                dist, bearing)
+        state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(400 + t))
+    spread = np.asarray(estimate(state)[1])
+    assert np.all(spread[:, :2].max(1) < AgentConfig().lost_spread), spread
+    assert np.all(_errors(est, truth)[0] < 0.15), est

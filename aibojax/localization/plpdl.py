@@ -89,6 +89,9 @@ SUPPORT_MARGIN = 1.0
 # std (+) the value's std) count little. Unlike the belief's own density, whose
 # triangles have compact support, the gate reaches past the cluster's edge.
 GATE = 2.0
+# rad: the widest heading one landmark's bearing may imply (its std, from the bearing's
+# and the position's uncertainty) to be mixed in at all
+HEAD_SIGMA_MAX = 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -272,7 +275,6 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
     # mass, and noise then swaps the modes.
     floor = jnp.where(state.request_sensing, FLOOR, 0.0)
     heading_known = spread[2] < 0.5 * prm.reset_spread_theta
-    position_known = jnp.maximum(spread[0], spread[1]) < prm.reset_spread_xy
 
     # full poses, weighted by geometry and by agreement with the belief. Lines and
     # corners alone fit a pose and its mirror image equally: there the previous belief
@@ -302,10 +304,14 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
     d_lm, b_lm = range_bearing(pose, cand)
     head = wrap_angle(b_lm + pose[2] - p.lm_bearing[:, None])
     s_head = sb + jnp.hypot(spread[0], spread[1]) / jnp.maximum(d_lm, 0.3)
-    # A landmark's bearing pins the heading whenever the position is roughly known (its
-    # spread enters s_head); the gate lets a heading off by more than the belief's
-    # width (turns the leg odometry missed) be corrected.
-    w_head = ok * position_known * jnp.maximum(
+    # A landmark's bearing pins the heading whenever the position is known well enough
+    # for its range (s_head under HEAD_SIGMA_MAX), so a spread belief still learns its
+    # heading and then, from the same landmarks, its position: with the heading unknown
+    # no landmark gives the position, and a belief 0.6 m and 0.6 rad wide that saw one
+    # beacon a frame for 3 s stayed that wide while this asked for a position spread
+    # under 0.5 m. The gate lets a heading off by more than the belief's width (turns
+    # the leg odometry missed) be corrected.
+    w_head = ok * (s_head < HEAD_SIGMA_MAX) * jnp.maximum(
         _agreement(state.theta, head, floor), _gate(head, pose[2], spread[2], s_head, True))
 
     # one line: the coordinate across it, given the heading
