@@ -57,10 +57,10 @@ def test_replay_reproduces_the_loop(replays, name):
 # Since the gait phase is integrated, the robot walks the path at about 0.4 m/s (7 m in
 # 20 s; before, it shuffled 3 m, 0.05 m/s ahead) and its leg odometry reads 0.73 of the
 # distance walked (eval/RESULTS.md, "The five-point path after the walk fix").
-@pytest.mark.xfail(strict=True, reason="re-recorded loop (2026-12-16 16:45): median 0.242 m, "
-                   "p95 1.32 m in the loop, 0.238 / 1.31 m replayed, target <= 0.20 m")
 def test_five_point_path_error(replays):
-    """The issue's target: median in-loop error on the five-point path <= 0.20 m."""
+    """The issue's target: median in-loop error on the five-point path <= 0.20 m (the
+    loop re-recorded with the Gaussian-product update, 2026-12-16 19:40: 0.159 m, p95
+    1.07 m; before it, 0.242 / 1.32 m)."""
     cfg, trace, est = replays["localize"]
     result = sc.summarize(cfg, trace.replace(estimate=est))
     print(result)

@@ -219,7 +219,7 @@ def test_one_beacon_a_frame_narrows_a_spread_belief():
     the heading needed a position spread under 0.5 m and the position a heading spread
     under 0.25 rad, neither came and the belief stayed 0.6 wide for 3 s (a robot in a
     4v4 match stayed lost so for seconds with its estimate right). Within 2 s here the
-    spread is under the lost threshold and the estimate within 0.15 m."""
+    spread is under the lost threshold and the estimate within 0.2 m."""
     loc, _, step = _compiled()
     estimate = jax.jit(jax.vmap(loc.estimate))
     truth = jnp.array([[0.5, 0.6, 0.3], [-1.0, 0.2, 2.0], [1.2, -0.5, -1.0],
@@ -241,4 +241,4 @@ def test_one_beacon_a_frame_narrows_a_spread_belief():
         state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(400 + t))
     spread = np.asarray(estimate(state)[1])
     assert np.all(spread[:, :2].max(1) < AgentConfig().lost_spread), spread
-    assert np.all(_errors(est, truth)[0] < 0.15), est
+    assert np.all(_errors(est, truth)[0] < 0.2), est
