@@ -19,7 +19,9 @@ coordinates that the percepts imply, are mixed in with belief p:
   landmark given the position estimate;
 - x (or y) from one line given the heading (every field line is axis-aligned).
 Each implied value is weighted by how well it agrees with the current densities plus
-a floor, so ambiguous percepts keep every match alive.
+a floor, so ambiguous percepts keep every match alive. A belief that is kept (no reset)
+takes each value as a measurement of its main cluster, their Gaussian product
+(``_fused``): mixed in as it is, a value wider than the belief could only widen it.
 
 Sensor resetting (Lenser & Veloso): when a main cluster's spread passes its threshold
 the state raises ``request_sensing`` (the report's 5.4 flowchart asks vision for more)
