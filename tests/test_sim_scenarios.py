@@ -75,8 +75,9 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, closed-loop striker): "
-                   "18 of 32 (56%) measured; PLPDL's estimate off after the first kick, "
-                   "kicks near the goal aimed by a pose 23-62 degrees off")
+                   "11 of 32 (34%, 20-52%) measured 2026-12-16; PLPDL's heading over 20 "
+                   "degrees off at 28 of 76 kicks (15 within 1.2 m of the goal), and the kick's "
+                   "spread from vision's ball 2-3 cm off across at the spot")
 def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
     within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement."""
