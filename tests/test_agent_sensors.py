@@ -88,24 +88,22 @@ def test_rendered_ball_lies_at_its_true_projection(tilted_states):
     assert checked >= 2
 
 
-@pytest.mark.parametrize("motion", [(0.012, 0.0, 0.0), (0.004, -0.006, 0.03),
-                                    (-0.005, 0.002, -0.05)])
-def test_leg_odometry_recovers_the_body_motion_over_planted_paws(motion):
-    """Paws LF and RH planted on the carpet, LH and RF lifted; the body moves by
-    ``motion`` (dx, dy m, dtheta rad, in its frame before): the joint angles that IK gives
-    for the paws before and after, read back by ``leg_odometry``, give ``motion``."""
+def _odometry_of(motion, lift, moving):
+    """``leg_odometry`` of joint readings (IK of the stand's paws, each raised by ``lift``
+    (4,) m) before and after the body moves by ``motion`` (dx, dy m, dtheta rad, in its
+    frame before) over the paws not in ``moving``; those in ``moving`` move with the body."""
     from aibojax.agent.sensors import leg_odometry
     from aibojax.robot.constants import STAND_LEG_JOINTS
     from aibojax.robot.kinematics import leg_fk, leg_ik
 
     stand = np.stack([np.asarray(leg_fk(i, STAND_LEG_JOINTS.reshape(4, 3)[i]))
                       for i in range(4)])
-    lifted = stand + np.array([0.0, 0.0, 0.02]) * np.array([[0], [1], [1], [0]])
+    before = stand + np.array([0.0, 0.0, 1.0]) * np.asarray(lift)[:, None]
     dx, dy, dth = motion
     c, s = np.cos(dth), np.sin(dth)
-    after = lifted.copy()  # planted paws in the new body frame: R(-dth) (p - d)
-    for i in (0, 3):
-        p = lifted[i, :2] - (dx, dy)
+    after = before.copy()  # planted paws in the new body frame: R(-dth) (p - d)
+    for i in set(range(4)) - set(moving):
+        p = before[i, :2] - (dx, dy)
         after[i, :2] = (c * p[0] + s * p[1], -s * p[0] + c * p[1])
 
     def joints(paws):
@@ -114,5 +112,48 @@ def test_leg_odometry_recovers_the_body_motion_over_planted_paws(motion):
         return jnp.concatenate([q for q, _ in out])
 
     level = jnp.array([0.0, 0.0, -1.0])
-    got = leg_odometry(joints(lifted), level, joints(after), level)
-    np.testing.assert_allclose(np.asarray(got), motion, atol=2e-4)
+    return np.asarray(leg_odometry(joints(before), level, joints(after), level))
+
+
+@pytest.mark.parametrize("motion", [(0.012, 0.0, 0.0), (0.004, -0.006, 0.03),
+                                    (-0.005, 0.002, -0.05)])
+def test_leg_odometry_recovers_the_body_motion_over_planted_paws(motion):
+    """Paws LF and RH planted on the carpet, LH and RF lifted; the body moves by
+    ``motion`` (dx, dy m, dtheta rad, in its frame before): the joint angles that IK gives
+    for the paws before and after, read back by ``leg_odometry``, give ``motion``."""
+    got = _odometry_of(motion, [0.0, 0.02, 0.02, 0.0], moving=(1, 2))
+    np.testing.assert_allclose(got, motion, atol=2e-4)
+
+
+@pytest.mark.parametrize("motion", [(0.008, 0.002, 0.04), (0.006, -0.003, -0.03)])
+def test_leg_odometry_stands_on_the_lower_diagonal_pair(motion):
+    """The trot's stance is a diagonal pair (Impossibles 2007 report, section 6.1.1): RF
+    and LH plant while LF and RH move with the body; LF, setting down, reads 3 mm lower
+    than the planted paws (as a pitching body or a lagging servo makes it), so the two
+    lowest paws are LF and a planted one. The lower diagonal pair (RF, LH) still gives
+    the body's motion; the two lowest paws would not."""
+    got = _odometry_of(motion, [0.0, 0.003, 0.003, 0.012], moving=(0, 3))
+    np.testing.assert_allclose(got, motion, atol=2e-4)
+
+
+def test_lagged_motion_is_a_first_order_lag_that_keeps_the_total():
+    """A constant leg motion through ``lagged_motion``: after one time constant the lag
+    reads 1 - 1/e of it (the closed form of a first-order lag), and once the legs stop
+    the lagged increments have summed to the legs' whole motion; a NaN reading does
+    not stay in the lag."""
+    from aibojax.agent.sensors import lagged_motion
+
+    dt, lag = 0.004, 0.08
+    step = jnp.array([0.01, -0.002, 0.03])
+    state, total = jnp.zeros(3), jnp.zeros(3)
+    for k in range(400):
+        state = lagged_motion(state, step if k < 100 else jnp.zeros(3), dt, lag)
+        total = total + state
+        if k == round(lag / dt) - 1:
+            np.testing.assert_allclose(state, step * (1 - np.exp(-1)), rtol=1e-5)
+    np.testing.assert_allclose(total, 100 * step, rtol=1e-4)
+    # A NaN reading is NaN for its frame only; the lag then starts from rest.
+    bad = lagged_motion(state, jnp.full(3, jnp.nan), dt, lag)
+    assert bool(jnp.all(jnp.isnan(bad)))
+    np.testing.assert_allclose(lagged_motion(bad, step, dt, lag),
+                               step * (1 - np.exp(-dt / lag)), rtol=1e-5)

@@ -67,6 +67,25 @@ def test_five_point_path_error(replays):
     assert result["loc_error_m_median"] <= 0.20, result
 
 
+def test_leg_odometry_follows_the_true_motion(replays):
+    """The loop's calibrated leg odometry (``aibojax.agent.sensors``, 10% noise on each
+    reading) against C MuJoCo's true torso motion on the five-point path: over the
+    whole run it reads the distance ahead and the turning within 10% (the raw legs
+    read 0.73 and 0.65 of them), and summed over 1 s its heading is within 0.2 rad rms
+    (the raw legs: 0.33 rad)."""
+    _, trace, _ = replays["localize"]
+    odo, true = np.asarray(trace.odometry, np.float64)[:, 2:], sc.true_odometry(trace)[:, 2:]
+    ahead = odo[..., 0].sum() / true[..., 0].sum()
+    turn = np.sum(odo[..., 2] * np.sign(true[..., 2])) / np.sum(np.abs(true[..., 2]))
+    n = round(1.0 / sc.frame_period())
+    w, t = true.shape[:2]
+    err = (odo - true)[:, :t // n * n].reshape(w, -1, n, 3).sum(2)
+    heading = float(np.sqrt(np.mean(err[..., 2] ** 2)))
+    print(ahead, turn, heading)
+    assert 0.9 <= ahead <= 1.1 and 0.9 <= turn <= 1.1, (ahead, turn)
+    assert heading <= 0.2, heading
+
+
 def test_kidnap_recovery(replays):
     """The issue's target, as it reads: after a kidnap the belief is back within 0.3 m
     within 10 s in >= 80% of worlds. Held for 1 s as well (the scenario's default

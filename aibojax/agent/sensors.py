@@ -13,11 +13,21 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import struct
 
 from aibojax.comm.message import Inbox
 from aibojax.robot import constants as C
 from aibojax.robot.kinematics import camera_pose, leg_fk
+
+# The leg odometry's calibration (``calibrated_leg_odometry``): fit by least squares to
+# C MuJoCo's true torso motion over the localize scenario's five-point path (8 worlds x
+# 20 s, seed 1, the learned walk): ``python eval/calibrate_leg_odometry.py``.
+# The fit (error summed over 1 s windows, rms, against the truth): gains alone 0.051 m
+# ahead, 0.024 m sideways, 0.31 rad of heading; lagged and scaled 0.037 m, 0.021 m,
+# 0.19 rad (lags of 64-96 ms do about as well).
+LEG_ODOMETRY_LAG = 0.096  # s
+LEG_ODOMETRY_GAIN = np.array([1.26, 0.96, 1.26], np.float32)  # dx, dy, dtheta
 
 
 @struct.dataclass
@@ -74,14 +84,18 @@ def leg_odometry(legs_before: jax.Array, gravity_before: jax.Array, legs_after: 
     """(3,) (dx, dy m, dtheta rad): the body's planar motion between two joint readings
     (12,) (one 8 ms motion frame apart), in the levelled body frame of the first.
 
-    Odometry from the robot's own joint encoders: the two lowest paws of the first
-    reading are taken to stand still on the carpet (a trot's stance pair), so the body
-    moved by the opposite of their motion in the body frame. Paws that slip make it
-    wrong, as on the real robot.
+    Odometry from the robot's own joint encoders: the walk is a trot, diagonal paws in
+    phase (LF with RH, RF with LH; Impossibles 2007 report, section 6.1.1), so the
+    diagonal pair that is lower in the first reading is taken to stand still on the
+    carpet, and the body moved by the opposite of its paws' motion in the body frame.
+    (The two lowest paws of a frame are a front or a side pair in 30% of the frames of
+    the learned walk; the body does not stand on those.) Paws that slip make it wrong,
+    as on the real robot: ``calibrated_leg_odometry`` corrects what slips on average.
     """
     p0 = levelled_paws(legs_before, gravity_before)
     p1 = levelled_paws(legs_after, gravity_after)
-    stance = jnp.argsort(p0[:, 2])[:2]
+    first = p0[0, 2] + p0[3, 2] <= p0[1, 2] + p0[2, 2]
+    stance = jnp.where(first, jnp.array([0, 3]), jnp.array([1, 2]))
     a0, a1 = p0[stance, :2], p1[stance, :2]
     v0, v1 = a0[1] - a0[0], a1[1] - a1[0]
     # p1 = R(-dtheta) (p0 - d) for a paw fixed on the ground
@@ -89,6 +103,33 @@ def leg_odometry(legs_before: jax.Array, gravity_before: jax.Array, legs_after: 
     c, s = jnp.cos(dtheta), jnp.sin(dtheta)
     rotated = a1 @ jnp.array([[c, s], [-s, c]], a1.dtype)  # R(dtheta) applied to each row
     return jnp.concatenate([jnp.mean(a0 - rotated, 0), dtheta[None]])
+
+
+def lagged_motion(lagged: jax.Array, moved: jax.Array, dt: float,
+                  lag: float = LEG_ODOMETRY_LAG) -> jax.Array:
+    """(..., 3) the legs' motion through a first-order lag of time constant ``lag`` s: the
+    last ``lagged`` (..., 3) moved on by the raw leg odometry ``moved`` (..., 3) (dx, dy m,
+    dtheta rad; ``leg_odometry`` composed over ``dt`` s). The lag keeps the total: the
+    lagged increments sum to the same motion.
+
+    In physics the body does not follow its paws at once: when the legs change their
+    sweep (the learned walk at 0.4 m/s turns as it goes), the planted paws slip and the
+    body keeps moving the old way for a while; against C MuJoCo's true body motion the
+    lagged leg odometry is closer than the raw one (``LEG_ODOMETRY_LAG``).
+
+    A non-finite reading passes through for its frame (localization then takes the
+    motion as unknown) and the lag starts over from rest after it."""
+    keep = float(np.exp(-dt / lag)) if lag > 0 else 0.0
+    lagged = jnp.where(jnp.isfinite(lagged), lagged, 0.0)
+    return keep * lagged + (1.0 - keep) * moved
+
+
+def calibrated_leg_odometry(lagged: jax.Array,
+                            gain: jax.Array | np.ndarray = LEG_ODOMETRY_GAIN) -> jax.Array:
+    """(..., 3) odometry (dx, dy m, dtheta rad) of one camera frame from the lagged leg
+    motion (``lagged_motion``) scaled per component by ``gain`` (3,): the paws slip, so
+    the legs read less than the body moves (``LEG_ODOMETRY_GAIN``)."""
+    return lagged * gain
 
 
 def body_height(leg_joints: jax.Array, gravity: jax.Array) -> jax.Array:

@@ -33,7 +33,13 @@ from mujoco import mjx
 from mujoco import rollout as mj_rollout
 
 from aibojax.agent import Agent, AgentState, Sensors
-from aibojax.agent.sensors import body_height, leg_odometry, level_from_body
+from aibojax.agent.sensors import (
+    body_height,
+    calibrated_leg_odometry,
+    lagged_motion,
+    leg_odometry,
+    level_from_body,
+)
 from aibojax.comm.message import Inbox, empty_message
 from aibojax.motion.controller import MotionController, MotionState, idle_command
 from aibojax.robot import constants as C
@@ -57,7 +63,7 @@ CHIN_REACH = 0.10  # m
 # Holding the ball, the walk covers this fraction of the commanded distance (C MuJoCo,
 # the learned walk at half speed with the ball under the chin: 0.12 of 0.27 m/s).
 HOLD_STRIDE = 0.45
-ODOMETRY = ("commanded", "legs", "achieved")
+ODOMETRY = ("commanded", "legs", "legs_raw", "achieved")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -67,9 +73,12 @@ class LoopWorld:
     odometry model.
 
     odometry: "legs" (default), the robot's own leg odometry: each 8 ms motion frame, the
-    body's motion against its two lowest paws, from the measured joint angles and
-    gravity (``aibojax.agent.sensors.leg_odometry``; paws that slip make it wrong);
-    "commanded", the walk velocity the motion controller commanded times the frame (the
+    body's motion against its lower diagonal pair of paws, from the measured joint
+    angles and gravity (``aibojax.agent.sensors.leg_odometry``), each camera frame's
+    increment lagged and scaled for how the body follows its slipping paws
+    (``aibojax.agent.sensors.lagged_motion``, ``calibrated_leg_odometry``); "legs_raw",
+    the same without that calibration (what it is fit on); "commanded", the walk
+    velocity the motion controller commanded times the frame (the
     movement data from the motion controller, Impossibles 2007 report, section 5.4): in
     this physics the walk falls far short of commands that change from frame to frame,
     so it overstates forward motion about fivefold and misses most turns; or
@@ -130,8 +139,9 @@ class LoopState:
     last ``Command`` (R,); velocity: (R, 3) walk velocity the controller last commanded
     (vx, vy m/s, omega rad/s); moved: (R, 3) each torso's displacement over the last
     camera frame (dx, dy m in the robot frame at its start, dtheta rad), the true one
-    (odometry "achieved", "commanded") or as the legs measured it ("legs"); time: () s;
-    key."""
+    (odometry "achieved", "commanded") or as the legs measured it ("legs", "legs_raw");
+    odometry_lag: (R, 3) the leg odometry calibration's lagged motion after the last
+    camera frame (``calibrated_leg_odometry``); time: () s; key."""
 
     data: mjx.Data | Kinematics
     agents: AgentState
@@ -139,6 +149,7 @@ class LoopState:
     command: Command
     velocity: jax.Array
     moved: jax.Array
+    odometry_lag: jax.Array
     time: jax.Array
     key: jax.Array
 
@@ -170,7 +181,8 @@ def init_robots(world: LoopWorld, key: jax.Array, data, strategies,
     motion = jax.vmap(lambda _: world.motion.init())(jnp.arange(n))
     command = jax.vmap(lambda _: idle_command())(jnp.arange(n))
     return LoopState(data=data, agents=agents, motion=motion, command=command,
-                     velocity=jnp.zeros((n, 3)), moved=jnp.zeros((n, 3)), time=jnp.zeros(()),
+                     velocity=jnp.zeros((n, 3)), moved=jnp.zeros((n, 3)),
+                     odometry_lag=jnp.zeros((n, 3)), time=jnp.zeros(()),
                      key=k_run)
 
 
@@ -198,7 +210,9 @@ def _sense(world: LoopWorld, state: LoopState, key: jax.Array, inbox: Inbox):
         scenes, world.render_params, jax.random.split(k_img, n))
     legs, heads, gravity = zip(*(proprioception(d.qpos, d.xmat, r) for r in world.robots),
                                strict=True)
-    if world.odometry in ("achieved", "legs"):
+    if world.odometry == "legs":
+        increment = calibrated_leg_odometry(state.odometry_lag)
+    elif world.odometry in ("achieved", "legs_raw"):
         increment = state.moved
     else:
         # The robot's odometry knows its holding walk's calibration, as it knows its walk's.
@@ -250,9 +264,16 @@ def advance(world: LoopWorld, state: LoopState) -> LoopState:
     carry = (state.data, state.motion, state.velocity, jnp.zeros((world.num_robots, 3)))
     (data, motion, velocity, legs), _ = jax.lax.scan(motion_frame, carry, None,
                                                      length=MOTION_FRAMES)
-    moved = legs if world.odometry == "legs" else relative_motion(
+    moved = legs if world.odometry in ("legs", "legs_raw") else relative_motion(
         data_poses(world, state.data), data_poses(world, data))
-    return state.replace(data=data, motion=motion, velocity=velocity, moved=moved)
+    return with_moved(state.replace(data=data, motion=motion, velocity=velocity), moved)
+
+
+def with_moved(state: LoopState, moved: jax.Array) -> LoopState:
+    """``state`` after a camera frame in which the robots' torsos moved by ``moved``
+    (R, 3), with the leg odometry calibration's lagged motion moved on by it."""
+    lag = lagged_motion(state.odometry_lag, moved, MOTION_FRAMES * C.CONTROL_DT)
+    return state.replace(moved=moved, odometry_lag=lag)
 
 
 def refresh_kinematics(world: LoopWorld, data: mjx.Data) -> mjx.Data:
@@ -396,8 +417,8 @@ class MujocoPhysics:
                                            persistent_pool=True)
             phys = states[:, -1]
             before, kin = kin, self.kinematics(phys)
-            if self.world.odometry == "legs":
+            if self.world.odometry in ("legs", "legs_raw"):
                 legs = self._legs(legs, before, kin)
-        moved = legs if self.world.odometry == "legs" else self._moved(start, kin)
-        return phys, state.replace(data=kin, motion=motion, velocity=velocity,
-                                   moved=moved), info
+        moved = legs if self.world.odometry in ("legs", "legs_raw") else self._moved(start, kin)
+        return phys, with_moved(state.replace(data=kin, motion=motion, velocity=velocity),
+                                moved), info

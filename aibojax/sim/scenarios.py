@@ -492,6 +492,16 @@ def replay_localization(cfg: ScenarioConfig, trace: Trace, method: str, size: in
                              jnp.asarray(trace.pose[:, 0])))
 
 
+def true_odometry(trace: Trace) -> np.ndarray:
+    """(W, T, 3) the true motion that each frame's odometry reading measured (dx, dy m in
+    the robot frame at its start, dtheta rad; ``Trace.odometry``): the robot senses
+    before it moves, so frame k reads the motion of frame k - 1, from the pose after
+    frame k - 2 to the pose after frame k - 1 (zero for the first two frames)."""
+    pose = np.asarray(trace.pose, np.float64)
+    moved = np.asarray(loop.relative_motion(pose[:, :-1], pose[:, 1:]))
+    return np.concatenate([np.zeros_like(pose[:, :2]), moved[:, :-1]], 1)
+
+
 def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
     """Success rate with its Wilson 95% interval, times, localization error (median and
     95th percentile over all frames after the first 2 s) and ball recall in the loop.
