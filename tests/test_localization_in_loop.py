@@ -8,7 +8,7 @@ physics):
         name=localize worlds=8 seconds=20 physics=mujoco        (and name=kidnap kidnap_at=8)
 
 (``<name>_plpdl_trace.npz``, kept here as ``loop_<name>_plpdl.npz``), both on the
-robot's leg odometry (``odometry=legs``, the default).
+robot's calibrated leg odometry (``odometry=legs``, the default).
 
 Each holds the truth, the robot's own estimates, and what its odometry and vision gave
 localization each frame. Replaying PLPDL on those inputs reproduces the loop's
@@ -54,11 +54,11 @@ def test_replay_reproduces_the_loop(replays, name):
     assert abs(loop["loc_error_m_median"] - replay["loc_error_m_median"]) < 0.02, (loop, replay)
 
 
-# Since the gait phase is integrated, the robot walks the path at about 0.4 m/s (7 m in
-# 20 s; before, it shuffled 3 m, 0.05 m/s ahead) and its leg odometry reads 0.73 of the
-# distance walked (eval/RESULTS.md, "The five-point path after the walk fix").
-@pytest.mark.xfail(strict=True, reason="re-recorded loop (2026-12-16 16:45): median 0.242 m, "
-                   "p95 1.32 m in the loop, 0.238 / 1.31 m replayed, target <= 0.20 m")
+# On the calibrated leg odometry (the lower diagonal pair as stance, lagged and scaled
+# against C MuJoCo's true motion, its remaining error in the movement update) the
+# re-recorded loop gave 0.172 / 1.98 m (median / p95), replayed 0.173 / 2.00 m; on the
+# raw legs, which read 0.73 of the distance and 0.65 of the turning, 0.242 / 1.32 m
+# (eval/RESULTS.md, "The five-point path on the calibrated leg odometry").
 def test_five_point_path_error(replays):
     """The issue's target: median in-loop error on the five-point path <= 0.20 m."""
     cfg, trace, est = replays["localize"]
@@ -69,18 +69,17 @@ def test_five_point_path_error(replays):
 
 def test_leg_odometry_follows_the_true_motion(replays):
     """The loop's calibrated leg odometry (``aibojax.agent.sensors``, 10% noise on each
-    reading) against C MuJoCo's true torso motion on the five-point path: over the
-    whole run it reads the distance ahead and the turning within 10% (the raw legs
-    read 0.73 and 0.65 of them), and summed over 1 s its heading is within 0.2 rad rms
-    (the raw legs: 0.33 rad)."""
+    reading) against C MuJoCo's true torso motion on the five-point path, summed over
+    1 s windows: the distance ahead and the turning within 10% of the truth (the raw
+    legs read 0.73 and 0.65 of them), the heading within 0.2 rad rms (raw: 0.33 rad)."""
     _, trace, _ = replays["localize"]
     odo, true = np.asarray(trace.odometry, np.float64)[:, 2:], sc.true_odometry(trace)[:, 2:]
-    ahead = odo[..., 0].sum() / true[..., 0].sum()
-    turn = np.sum(odo[..., 2] * np.sign(true[..., 2])) / np.sum(np.abs(true[..., 2]))
     n = round(1.0 / sc.frame_period())
     w, t = true.shape[:2]
-    err = (odo - true)[:, :t // n * n].reshape(w, -1, n, 3).sum(2)
-    heading = float(np.sqrt(np.mean(err[..., 2] ** 2)))
+    got, want = (x[:, :t // n * n].reshape(w, -1, n, 3).sum(2) for x in (odo, true))
+    ahead = got[..., 0].sum() / want[..., 0].sum()
+    turn = np.sum(got[..., 2] * np.sign(want[..., 2])) / np.sum(np.abs(want[..., 2]))
+    heading = float(np.sqrt(np.mean((got - want)[..., 2] ** 2)))
     print(ahead, turn, heading)
     assert 0.9 <= ahead <= 1.1 and 0.9 <= turn <= 1.1, (ahead, turn)
     assert heading <= 0.2, heading

@@ -28,6 +28,12 @@ from aibojax.robot.kinematics import camera_pose, leg_fk
 # 0.19 rad (lags of 64-96 ms do about as well).
 LEG_ODOMETRY_LAG = 0.096  # s
 LEG_ODOMETRY_GAIN = np.array([1.26, 0.96, 1.26], np.float32)  # dx, dy, dtheta
+# What is left of its error, per camera frame (32 ms), from the same fit's 1 s window rms
+# over sqrt(31 frames) (the errors of neighbouring frames are correlated, so a frame's
+# own error is smaller): 6.6 mm ahead, 3.8 mm sideways, 0.034 rad of heading; the
+# re-recorded five-point trace (seed 0) gives 7.6 mm, 3.9 mm, 0.033 rad.
+LEG_ODOMETRY_SIGMA_XY = 0.006  # m per frame, besides 10% of the motion
+LEG_ODOMETRY_SIGMA_THETA = 0.03  # rad per frame, besides 10% of the turn
 
 
 @struct.dataclass

@@ -32,6 +32,7 @@ from tqdm import tqdm
 from aibojax import distributed
 from aibojax import field as fieldlib
 from aibojax.agent import AgentConfig, make_agent
+from aibojax.agent.sensors import LEG_ODOMETRY_SIGMA_THETA, LEG_ODOMETRY_SIGMA_XY
 from aibojax.belief import model as wmlib
 from aibojax.config import ConfigError, checked, non_negative, one_of, positive
 from aibojax.io.common import (
@@ -187,6 +188,18 @@ def _player(cfg: ScenarioConfig):
     return pl.make_default_player(tsdlib.build_tsd()), strategy
 
 
+def localization_params(cfg: ScenarioConfig) -> LocalizationParams:
+    """The robot's localization parameters: on its calibrated leg odometry, the
+    movement update's noise is what is left of that odometry's error against the true
+    motion (``aibojax.agent.sensors.LEG_ODOMETRY_SIGMA_XY``, ``_THETA``; Impossibles 2007
+    report, section 5.2: the movement's probability density), else the defaults."""
+    params = LocalizationParams()
+    if cfg.odometry != "legs":
+        return params
+    return params.replace(odo_sigma_xy_abs=LEG_ODOMETRY_SIGMA_XY,
+                          odo_sigma_theta_abs=LEG_ODOMETRY_SIGMA_THETA)
+
+
 def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
     """The one-robot closed-loop world of a scenario."""
     player, _ = _player(cfg)
@@ -194,7 +207,8 @@ def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
                        AgentConfig(localization=cfg.localization,
                                    localization_size=cfg.localization_size,
                                    lost_spread=cfg.lost_spread,
-                                   lost_plays_ball=cfg.name not in ("localize", "kidnap")))
+                                   lost_plays_ball=cfg.name not in ("localize", "kidnap")),
+                       loc_params=localization_params(cfg))
     return loop.LoopWorld.create(build_scene(1), agent, learned_controller(),
                                  odometry=cfg.odometry)
 
@@ -487,7 +501,7 @@ def replay_localization(cfg: ScenarioConfig, trace: Trace, method: str, size: in
     keys = jax.vmap(lambda w: jax.random.fold_in(jax.random.key(cfg.seed), w))(
         jnp.arange(trace.pose.shape[0]))
     replay = _replayer(method, size, cfg.known_start)
-    return np.asarray(replay(params or LocalizationParams(), keys,
+    return np.asarray(replay(params or localization_params(cfg), keys,
                              jnp.asarray(trace.odometry), jax.tree.map(jnp.asarray, trace.seen),
                              jnp.asarray(trace.pose[:, 0])))
 
