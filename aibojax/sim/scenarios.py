@@ -79,10 +79,10 @@ class ScenarioConfig:
     kick-off knows where it stands); else from global uncertainty. lost_spread: m, the
     estimate's spread beyond which the robot stops to look for landmarks. odometry: the
     loop's odometry model (``closed_loop.LoopWorld``): "legs" (default; the robot's leg
-    odometry from its joint angles), "achieved" (the walk's true displacement with
-    noise: a baseline, not a sensor) or "commanded" (the commanded walk, which this
-    physics does not follow closely). recovered_hold: s the kidnapped belief must stay within
-    ``recovered_within`` to count as recovered.
+    odometry from its joint angles, calibrated), "legs_raw" (uncalibrated), "achieved"
+    (the walk's true displacement with noise: a baseline, not a sensor) or "commanded"
+    (the commanded walk, which this physics does not follow closely). recovered_hold: s
+    the kidnapped belief must stay within ``recovered_within`` to count as recovered.
     play (striker, goalie): "kick" (default), the robot going for the ball walks behind
     it and kicks it at the goal from a standing approach (``behaviors.approach_kick``);
     "dribble", it takes the ball under the chin and walks it in (the next three fields).
