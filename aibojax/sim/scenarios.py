@@ -32,6 +32,7 @@ from tqdm import tqdm
 from aibojax import distributed
 from aibojax import field as fieldlib
 from aibojax.agent import AgentConfig, make_agent
+from aibojax.agent.sensors import LEG_ODOMETRY_SIGMA_THETA, LEG_ODOMETRY_SIGMA_XY
 from aibojax.belief import model as wmlib
 from aibojax.config import ConfigError, checked, non_negative, one_of, positive
 from aibojax.io.common import (
@@ -78,10 +79,10 @@ class ScenarioConfig:
     kick-off knows where it stands); else from global uncertainty. lost_spread: m, the
     estimate's spread beyond which the robot stops to look for landmarks. odometry: the
     loop's odometry model (``closed_loop.LoopWorld``): "legs" (default; the robot's leg
-    odometry from its joint angles), "achieved" (the walk's true displacement with
-    noise: a baseline, not a sensor) or "commanded" (the commanded walk, which this
-    physics does not follow closely). recovered_hold: s the kidnapped belief must stay within
-    ``recovered_within`` to count as recovered.
+    odometry from its joint angles, calibrated), "legs_raw" (uncalibrated), "achieved"
+    (the walk's true displacement with noise: a baseline, not a sensor) or "commanded"
+    (the commanded walk, which this physics does not follow closely). recovered_hold: s
+    the kidnapped belief must stay within ``recovered_within`` to count as recovered.
     play (striker, goalie): "kick" (default), the robot going for the ball walks behind
     it and kicks it at the goal from a standing approach (``behaviors.approach_kick``);
     "dribble", it takes the ball under the chin and walks it in (the next three fields).
@@ -187,6 +188,18 @@ def _player(cfg: ScenarioConfig):
     return pl.make_default_player(tsdlib.build_tsd()), strategy
 
 
+def localization_params(cfg: ScenarioConfig) -> LocalizationParams:
+    """The robot's localization parameters: on its calibrated leg odometry, the
+    movement update's noise is what is left of that odometry's error against the true
+    motion (``aibojax.agent.sensors.LEG_ODOMETRY_SIGMA_XY``, ``_THETA``; Impossibles 2007
+    report, section 5.2: the movement's probability density), else the defaults."""
+    params = LocalizationParams()
+    if cfg.odometry != "legs":
+        return params
+    return params.replace(odo_sigma_xy_abs=LEG_ODOMETRY_SIGMA_XY,
+                          odo_sigma_theta_abs=LEG_ODOMETRY_SIGMA_THETA)
+
+
 def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
     """The one-robot closed-loop world of a scenario."""
     player, _ = _player(cfg)
@@ -194,7 +207,8 @@ def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
                        AgentConfig(localization=cfg.localization,
                                    localization_size=cfg.localization_size,
                                    lost_spread=cfg.lost_spread,
-                                   lost_plays_ball=cfg.name not in ("localize", "kidnap")))
+                                   lost_plays_ball=cfg.name not in ("localize", "kidnap")),
+                       loc_params=localization_params(cfg))
     return loop.LoopWorld.create(build_scene(1), agent, learned_controller(),
                                  odometry=cfg.odometry)
 
@@ -487,9 +501,19 @@ def replay_localization(cfg: ScenarioConfig, trace: Trace, method: str, size: in
     keys = jax.vmap(lambda w: jax.random.fold_in(jax.random.key(cfg.seed), w))(
         jnp.arange(trace.pose.shape[0]))
     replay = _replayer(method, size, cfg.known_start)
-    return np.asarray(replay(params or LocalizationParams(), keys,
+    return np.asarray(replay(params or localization_params(cfg), keys,
                              jnp.asarray(trace.odometry), jax.tree.map(jnp.asarray, trace.seen),
                              jnp.asarray(trace.pose[:, 0])))
+
+
+def true_odometry(trace: Trace) -> np.ndarray:
+    """(W, T, 3) the true motion that each frame's odometry reading measured (dx, dy m in
+    the robot frame at its start, dtheta rad; ``Trace.odometry``): the robot senses
+    before it moves, so frame k reads the motion of frame k - 1, from the pose after
+    frame k - 2 to the pose after frame k - 1 (zero for the first two frames)."""
+    pose = np.asarray(trace.pose, np.float64)
+    moved = np.asarray(loop.relative_motion(pose[:, :-1], pose[:, 1:]))
+    return np.concatenate([np.zeros_like(pose[:, :2]), moved[:, :-1]], 1)
 
 
 def summarize(cfg: ScenarioConfig, trace: Trace) -> dict:
