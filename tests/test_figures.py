@@ -167,6 +167,10 @@ def test_round_robin_labels_do_not_overlap(tmp_path):
         for a, b in itertools.combinations(boxes, 2):
             assert not a.overlaps(b), (a, b)
     assert "all_attack vs random" in [t.get_text() for t in axes[1].get_yticklabels()]
+    # The legend hides no bar of the pairings (it once covered the last one).
+    legend = axes[1].get_legend().get_window_extent(renderer)
+    bars = [p.get_window_extent(renderer) for p in axes[1].patches if p.get_width() > 0]
+    assert len(bars) >= 10 and not any(legend.overlaps(b) for b in bars)
     render._save_figure(fig, tmp_path / "round_robin.png")
     check_image(tmp_path / "round_robin.png")
 

@@ -116,7 +116,8 @@ def round_robin_figure(summary: dict):
     a2.set_xlim(0, 1)
     a2.set_xlabel("share of matches, first-named strategy's result")
     a2.set_title("each pairing (win share with 95% Wilson CI)")
-    a2.legend(fontsize=8, loc="lower right")
+    # Beside the panel: the stacked bars fill it from 0 to 1, so a legend inside hides one.
+    a2.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     total = sum(p["matches"] for p in pairs)
     fig.suptitle(f"round robin of team strategies: {total} matches, "
                  f"{total // max(len(pairs), 1)} per pairing")
