@@ -73,6 +73,15 @@ def time_compiled(compiled: Callable, *args, repeats: int = 2) -> tuple[float, A
     return best, out
 
 
+def xla_cost(compiled) -> dict[str, float]:
+    """XLA's cost analysis of a compiled call: {"flops", "bytes"} (bytes accessed). XLA
+    counts the body of a loop once, whatever its trip count."""
+    cost = compiled.cost_analysis()
+    cost = (cost[0] if isinstance(cost, list) else cost) or {}  # a list per device in older JAX
+    return {"flops": float(cost.get("flops", 0.0)),
+            "bytes": float(cost.get("bytes accessed", 0.0))}
+
+
 # Instructions that move no data: no kernel of their own on any backend.
 _FREE_OPS = frozenset({"parameter", "constant", "get-tuple-element", "tuple", "bitcast"})
 _COUNTED_OPS = ("fusion", "while", "sort", "gather", "scatter", "dynamic-slice",

@@ -55,25 +55,9 @@ from aibojax.benchmark import (
 from aibojax.localization.from_vision import observations_from_vision
 from aibojax.sim import closed_loop as loop
 from aibojax.sim import scenarios as sc
-from aibojax.sim.robot_sensors import camera_scene, proprioception
+from aibojax.sim import stage_profile
 from aibojax.types import GameInfo
-from aibojax.vision import render
 from aibojax.vision.pipeline import perceive
-
-
-def _states(world, cfg, batch):
-    """(B,) loop states at the scenario's starts (MJX data, or C MuJoCo kinematics)."""
-    qpos, vels, _ = sc.initial_qpos(world, cfg)
-    qpos = np.resize(qpos, (batch, qpos.shape[1])).astype(np.float32)
-    strategies = jax.tree.map(lambda x: x[None], sc._player(cfg)[1])
-    keys = jax.random.split(jax.random.key(0), batch)
-    if cfg.physics == "mujoco":
-        physics = loop.MujocoPhysics(world)
-        kin = physics.kinematics(physics.start(qpos, np.zeros((batch, world.scene.model.nv))))
-        init = jax.jit(jax.vmap(lambda k, d: loop.init_robots(world, k, d, strategies)))
-        return init(keys, kin)
-    init = jax.jit(jax.vmap(lambda k, q: loop.init_state(world, k, q, strategies)))
-    return init(keys, jnp.asarray(qpos))
 
 
 def _game(state):
@@ -132,24 +116,8 @@ def mujoco_physics_only(world, batch, frames):
     return time.perf_counter() - t0
 
 
-def stage_render(world, states):
-    def one(s):
-        d = s.data
-        scene = camera_scene(d.xpos, d.xmat, d.cam_xpos, d.cam_xmat, world.robots,
-                                  world.teams, 0, d.xpos[world.ball_body])
-        return render.render(scene, world.render_params, s.key).image
-    return jax.vmap(one)(states)
 
 
-def stage_vision(world, states, images):
-    """Vision on each world's frame from its robot's camera pose, as the tick runs it.
-    Every percept is returned: a part of the pipeline whose output went unused (lines,
-    landmarks, obstacles) would be removed by XLA and go untimed."""
-    def one(s, im):
-        legs, head, gravity = proprioception(s.data.qpos, s.data.xmat, world.robots[0])
-        cam = camera_in_robot_frame(legs, head, gravity)
-        return perceive(im, cam, world.agent.tables, world.agent.pipeline)
-    return jax.vmap(one)(states, images)
 
 
 def tick_inputs(world, states, images):
@@ -240,10 +208,6 @@ def tick_profile(world, states, images) -> list[dict]:
     return rows
 
 
-def stage_motion(world, states):
-    def one(s):
-        return loop.motion_targets(world, s.data, s.motion, s.command)[2]
-    return jax.vmap(one)(states)
 
 
 def main(argv=None) -> int:
@@ -265,7 +229,7 @@ def main(argv=None) -> int:
         return tick_main(world, cfg, args)
     rows = []
     for batch in args.batches:
-        states = _states(world, cfg, batch)
+        states = stage_profile.scenario_states(world, cfg, batch)
         sim_s = batch * args.frames * period
         if physics == "mjx":
             c_loop, t_loop, _ = compile_and_time(
@@ -275,16 +239,15 @@ def main(argv=None) -> int:
         else:
             t_loop, c_loop = mujoco_loop(world, cfg, batch, args.frames)
             t_phys, c_phys = mujoco_physics_only(world, batch, args.frames), 0.0
-        _, t_render, images = compile_and_time(functools.partial(stage_render, world), states)
-        _, t_vision, _ = compile_and_time(functools.partial(stage_vision, world), states,
-                                          images)
-        tick = jax.vmap(tick_stages(world)["after_vision"])
-        _, t_tick, _ = compile_and_time(tick, tick_inputs(world, states, images))
-        _, t_motion, _ = compile_and_time(functools.partial(stage_motion, world), states)
+        # The robot stages as the match's profile times them (aibojax.sim.stage_profile).
+        stages = stage_profile.robot_stages(world, states,
+                                            stage_profile.loop_game(1, batch, states.time))
+        timed = {r["stage"]: r["ms_per_frame"] / 1e3 for r in stage_profile.profile(
+            stages, batch, only=("render", "vision", "tick_after_vision", "motion"),
+            progress=lambda _: None)}
         per_frame = {  # seconds per camera frame of the whole batch
-            "render": t_render, "vision": t_vision,
-            "agent_after_vision": t_tick,
-            "motion": t_motion * loop.MOTION_FRAMES,
+            "render": timed["render"], "vision": timed["vision"],
+            "agent_after_vision": timed["tick_after_vision"], "motion": timed["motion"],
             "physics": t_phys / args.frames,
         }
         rows.append({
@@ -312,8 +275,9 @@ def tick_main(world, cfg, args) -> int:
     """``--tick-profile``: the sub-stage table at each batch size, written to ``--out``."""
     rows = []
     for batch in args.batches:
-        states = _states(world, cfg, batch)
-        images = jax.jit(functools.partial(stage_render, world))(states)
+        states = stage_profile.scenario_states(world, cfg, batch)
+        images = jax.jit(jax.vmap(lambda s: loop._sense(world, s, s.key, loop.empty_inbox())[0]
+                                  .image[0]))(states)
         batch_rows = tick_profile(world, states, images)
         print_table(batch_rows, TICK_COLUMNS)
         rows += batch_rows

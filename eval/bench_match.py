@@ -16,8 +16,11 @@ C MuJoCo path (robots' ticks jitted, physics on CPU threads, scene settings
 ``scene_fast``); ``--path mjx`` is one jitted ``lax.fori_loop`` of the vmapped
 ``PhysicsMatch.step`` (for GPUs, ``scene_cg``; its compile time is reported apart; the
 program takes the frame count as an argument and is timed at 0 frames and at
-``--frames``, the difference being the frames' time; ``--profile`` adds the time of
-each stage of a frame run alone, each compiled apart). Every batch size is its own
+``--frames``, the difference being the frames' time; ``--profile`` adds each stage of a
+frame run alone, each compiled apart: render, vision, tick after vision, comm, referee,
+motion, physics and the whole frame, per robot, next to the same stages of the
+one-robot closed loop with as many robots in the same run, with XLA's FLOPs and bytes
+per robot and the match's time over the loop's). Every batch size is its own
 program (one compile each). CPU defaults: 4v4, sizes 1,2, 8 frames; GPU: sizes
 1,64,256,1024.
 
@@ -59,7 +62,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax import distributed
-from aibojax.benchmark import batch_sizes, compile_and_time, print_table, write_report
+from aibojax.benchmark import batch_sizes, print_table, write_report
 from aibojax.config import ConfigError, load_config
 from aibojax.match.abstract import MatchSimulator
 from aibojax.match.config import STRATEGY_KINDS, MatchConfig, MatchJobConfig
@@ -142,7 +145,7 @@ def bench_physics(args, batch: int, frames: int) -> dict:
         row["run_s"] -= row["kickoff_s"]
         ref = ms.ref
         if args.profile:
-            row.update(_stage_profile(match, ms, params))
+            row["profile"] = _stage_profile(match, ms, params, args.localization)
     if int(np.asarray(ref.frame).min()) != frames:
         raise RuntimeError(f"a match stopped before {frames} frames: {ref.frame}")
     frames_per_s = batch * frames / row["run_s"]
@@ -159,49 +162,60 @@ def _physics_match(per_side: int, path: str, localization: str):
                                                  physics=ph.PATH_SETTINGS[path]))
 
 
-def _stage_profile(match, ms, params) -> dict:
-    """ms per camera frame of the whole batch in each stage of ``PhysicsMatch.step`` run
-    alone on the batch's states: the robots' tick (render, vision, localization, belief,
-    decision, radio), the motion controller and physics (``closed_loop.advance``), and
-    the referee with its teleports; and the tick's parts: sensing (every robot's camera
-    rendered), vision alone, and the robots' ticks on those sensors less vision. Each
-    stage is its own program (compiled apart)."""
-    from aibojax.agent.sensors import camera_in_robot_frame
-    from aibojax.match import physics as ph
-    from aibojax.sim import closed_loop as loop
-    from aibojax.vision.pipeline import perceive
+PROFILE_COLUMNS = ("batch", "stage", "match_ms_per_frame", "match_us_per_robot",
+                   "loop_us_per_robot", "match_over_loop", "match_mflop_per_robot",
+                   "loop_mflop_per_robot", "match_mbyte_per_robot", "loop_mbyte_per_robot")
 
-    def referee(m, p):
-        ref, ev = match.judge(m.ref, m.loop, p)
-        q, v = ph.apply_events(match.world.scene, m.loop.data.qpos, m.loop.data.qvel, ev)
-        return ref, loop.refresh_kinematics(match.world, m.loop.data.replace(qpos=q, qvel=v))
 
-    def sensors(m):
-        return loop._sense(match.world, m.loop, m.loop.key, loop.empty_inbox())[0]
+def _stage_profile(match, ms, params, localization: str) -> list[dict]:
+    """Per camera frame, each stage of the match's frame run alone on the batch's states
+    (``aibojax.match.stage_profile``: render, vision, tick after vision, comm, referee,
+    motion, physics, and the whole frame), against the same stages of the one-robot
+    closed loop (``eval/bench_loop.py``'s world: the striker scenario, ``scene_fast``)
+    with as many robots, one a world, in the same run: ms a frame of the batch, µs,
+    MFLOP and MB (XLA's cost analysis) per robot of both, and the match's time over the
+    loop's per robot. Every stage is its own program (compiled apart); all of them are
+    timed in turn, the best of three rounds."""
+    from aibojax.match.stage_profile import match_stages
+    from aibojax.sim import scenarios as sc
+    from aibojax.sim import stage_profile as sp
 
-    def agents(m, p, s):
-        return jax.vmap(match.world.agent.step)(m.loop.agents, s, match.game(m.ref, p))
-
-    def vision(s):
-        return jax.vmap(lambda im, legs, head, g: perceive(
-            im, camera_in_robot_frame(legs, head, g), match.world.agent.tables,
-            match.world.agent.pipeline))(s.image, s.leg_joints, s.head_joints, s.gravity)
-
-    stages = {"tick": lambda m, p: match.tick(m.loop, m.ref, m.comm, p)[:2],
-              "motion_physics": lambda m, p: loop.advance(match.world, m.loop),
-              "referee": referee}
-    out = {}
-    for name, fn in stages.items():
-        compile_s, run_s, _ = compile_and_time(jax.vmap(fn), ms, params, repeats=2)
-        out[f"{name}_ms"] = 1e3 * run_s
-        out[f"{name}_compile_s"] = compile_s
-    # The tick's parts: sensing (the render of every robot's camera), vision alone, and
-    # every robot's whole tick on those sensors (vision included; the radio is the rest).
-    _, run_s, sensed = compile_and_time(jax.vmap(lambda m, p: sensors(m)), ms, params)
-    out["sense_render_ms"] = 1e3 * run_s
-    out["vision_ms"] = 1e3 * compile_and_time(jax.vmap(vision), sensed)[1]
-    agent_s = compile_and_time(jax.vmap(agents), ms, params, sensed)[1]
-    out["agent_after_vision_ms"] = max(1e3 * agent_s - out["vision_ms"], 0.0)
+    batch = int(ms.ref.frame.shape[0])
+    robots = batch * match.cfg.num_robots
+    print(f"profile: {batch} matches ({robots} robots), compiling stage by stage")
+    programs = {"match": sp.compile_stages(
+        match_stages(match, ms, params), robots,
+        {"physics": sp.physics_step_cost(match.world, ms.loop)})}
+    cfg = sc.ScenarioConfig(name="striker", worlds=robots, physics="mjx",
+                            localization=localization)
+    world = sc.make_world(cfg)
+    states = sp.scenario_states(world, cfg, robots)
+    print(f"profile: the one-robot loop, {robots} worlds, compiling stage by stage")
+    programs["loop"] = sp.compile_stages(
+        sp.robot_stages(world, states, sp.loop_game(1, robots, states.time)), robots,
+        {"physics": sp.physics_step_cost(world, states)})
+    sp.time_stages(programs["match"] + programs["loop"])  # in turn, best of rounds
+    rows = {k: [p.row for p in v] for k, v in programs.items()}
+    loop_rows = {r["stage"]: r for r in rows["loop"]}
+    out = []
+    for r in rows["match"]:
+        lr = loop_rows.get(r["stage"], {})
+        row = {"batch": batch, "stage": r["stage"], "match_ms_per_frame": r["ms_per_frame"],
+               "match_compile_s": r["compile_s"], "match_ops": r["ops"]}
+        for key in ("us_per_robot", "mflop_per_robot", "mbyte_per_robot"):
+            row[f"match_{key}"] = r[key]
+            if lr:
+                row[f"loop_{key}"] = lr[key]
+        if lr:
+            row["match_over_loop"] = r["us_per_robot"] / lr["us_per_robot"]
+            row["loop_ops"] = lr["ops"]
+        out.append(row)
+    # The stages' sum beside the whole frame's time says what the split leaves out.
+    total = {k: sum(r[f"{k}_us_per_robot"] for r in out if r["stage"] != "frame"
+                    and f"{k}_us_per_robot" in r) for k in ("match", "loop")}
+    out.append({"batch": batch, "stage": "sum of stages", "match_us_per_robot": total["match"],
+                "loop_us_per_robot": total["loop"],
+                "match_over_loop": total["match"] / total["loop"]})
     return out
 
 
@@ -225,10 +239,9 @@ def physics_main(args, cfg: MatchConfig) -> int:
                        "full_matches_per_min", "abstract_full_matches_per_min",
                        "abstract_over_physics"])
     if args.profile and args.path == "mjx":
-        print("per-stage ms per camera frame of the whole batch (each stage alone):")
-        print_table(rows, ["batch", "tick_ms", "sense_render_ms", "vision_ms",
-                           "agent_after_vision_ms", "motion_physics_ms", "referee_ms",
-                           "tick_compile_s", "motion_physics_compile_s"])
+        print("per camera frame, each stage alone: the match against the one-robot loop "
+              "with as many robots (per robot; FLOPs and bytes: XLA's cost analysis)")
+        print_table([p for r in rows for p in r["profile"]], PROFILE_COLUMNS)
     write_report(args.out, "match_physics", rows, physics_path=args.path, per_side=args.per_side,
                  frames_timed=frames, localization=args.localization,
                  physics=_physics_match(args.per_side, args.path, args.localization).cfg.physics,

@@ -61,6 +61,7 @@ from aibojax.benchmark import (
     print_table,
     time_compiled,
     write_report,
+    xla_cost,
 )
 from aibojax.field import DEFAULT_FIELD
 from aibojax.motion.walk import DEFAULT_VECTOR
@@ -245,8 +246,7 @@ def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int,
         return jax.lax.fori_loop(0, steps, lambda _, x: step(x), d).qpos
 
     compiled, compile_s = compile_aot(run, batched)
-    cost = compiled.cost_analysis()
-    cost = cost[0] if isinstance(cost, list) else cost  # one dict per device in older JAX
+    cost = xla_cost(compiled)
     m, n = scene.model, scene.num_robots
     nefc, nv = data._impl.efc_J.shape
     _, frictionloss_rows, limit_rows, contact_rows = constraint.counts(
@@ -265,8 +265,8 @@ def per_robot_row(scene: Scene, settings: str, variant: str, worlds: int,
         "solver": mujoco.mjtSolver(m.opt.solver).name[6:].lower(),
         "iterations": int(m.opt.iterations), "ls_iterations": int(m.opt.ls_iterations),
         "mass_matrix": "sparse" if support.is_sparse(mx) else "dense",
-        "mflop_per_robot_step": cost.get("flops", 0.0) / robots / 1e6,
-        "mbyte_per_robot_step": cost.get("bytes accessed", 0.0) / robots / 1e6,
+        "mflop_per_robot_step": cost["flops"] / robots / 1e6,
+        "mbyte_per_robot_step": cost["bytes"] / robots / 1e6,
         "kernels": hlo_op_counts(compiled.as_text())["ops"], "compile_s": compile_s,
     }
     return row, compiled, batched

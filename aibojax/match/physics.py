@@ -351,29 +351,46 @@ class PhysicsMatch:
         stay silent, as do radios that failed. Returns the robots' state, the radio and
         what the frame showed."""
         n = self.cfg.num_robots
-        c = self.cfg.comm
         k_next, k_sense = jax.random.split(state.key)
-        k_slot, k_err = jax.random.split(jax.random.fold_in(k_sense, 1))
-        on = ~params.robot_off & (ref.removed == 0)
-        heard = abstract.receive(comm.links, comm.pending, comm.delivered, self.mate_ids, on,
-                                 c.timer_threshold, self.probe_lead)
+        on = self.robots_on(ref, params)
+        heard = self.hear(comm, on)
         game = self.game(ref, params)
         sensors, frames = loop._sense(self.world, state, k_sense, loop.empty_inbox())
         sensors = sensors.replace(inbox=heard.inbox)
         agents, command = jax.vmap(self.world.agent.step)(state.agents, sensors, game)
         idle = jax.vmap(lambda _: abstract._idle_command())(jnp.arange(n))
         command = jax.tree.map(lambda c_, i: jnp.where(on, c_, i), command, idle)
-        msg = jax.vmap(self.player.tell)(agents.belief, command, game)
+        comm = self.broadcast(comm, heard, agents.belief, command, game, ref, params, on,
+                              jax.random.fold_in(k_sense, 1))
+        state = state.replace(agents=agents, command=command, key=k_next,
+                              time=state.time + frame_period())
+        return state, comm, loop.StepInfo(ball_visible=frames.truth.ball_visible,
+                                          odometry=sensors.odometry)
+
+    def robots_on(self, ref: RefState, params: MatchParams) -> jax.Array:
+        """(R,) bool robots in play: neither switched off nor removed."""
+        return ~params.robot_off & (ref.removed == 0)
+
+    def hear(self, comm: CommState, on: jax.Array) -> abstract.Heard:
+        """Last frame's messages arrive at the robots ``on`` (R,) bool."""
+        c = self.cfg.comm
+        return abstract.receive(comm.links, comm.pending, comm.delivered, self.mate_ids, on,
+                                c.timer_threshold, self.probe_lead)
+
+    def broadcast(self, comm: CommState, heard: abstract.Heard, belief, command, game,
+                  ref: RefState, params: MatchParams, on: jax.Array, key: jax.Array
+                  ) -> CommState:
+        """The radio after every robot ``on`` with a working radio sends what it tells
+        from its ``belief`` and ``command`` (leading axis R) on schedule."""
+        n, c = self.cfg.num_robots, self.cfg.comm
+        k_slot, k_err = jax.random.split(key)
+        msg = jax.vmap(self.player.tell)(belief, command, game)
         channel, pending, delivered = abstract.send(
             comm.channel, params.channel, msg, ref.frame, c.send_period, heard,
             jax.random.uniform(k_slot, (n,)), jax.random.uniform(k_err, (n, n)),
             on & ~params.radio_off)
-        state = state.replace(agents=agents, command=command, key=k_next,
-                              time=state.time + frame_period())
-        comm = CommState(links=heard.links, channel=channel, pending=pending,
+        return CommState(links=heard.links, channel=channel, pending=pending,
                          delivered=delivered)
-        return state, comm, loop.StepInfo(ball_visible=frames.truth.ball_visible,
-                                          odometry=sensors.odometry)
 
     def judge(self, ref: RefState, state: loop.LoopState, params: MatchParams
               ) -> tuple[RefState, Events]:
@@ -397,11 +414,17 @@ class PhysicsMatch:
         """MJX path: one camera frame of the whole match. Jittable, vmappable."""
         state, comm, _ = self.tick(ms.loop, ms.ref, ms.comm, params)
         state = loop.advance(self.world, state)
-        ref, ev = self.judge(ms.ref, state, params)
+        state, ref = self.officiate(ms.ref, state, params)
+        return MatchState(loop=state, ref=ref, comm=comm)
+
+    def officiate(self, ref: RefState, state: loop.LoopState, params: MatchParams
+                  ) -> tuple[loop.LoopState, RefState]:
+        """MJX path: the referee after a frame's physics: the state after its teleports
+        (kinematics refreshed, placed robots reset) and its new book."""
+        ref, ev = self.judge(ref, state, params)
         qpos, qvel = apply_events(self.world.scene, state.data.qpos, state.data.qvel, ev)
         data = loop.refresh_kinematics(self.world, state.data.replace(qpos=qpos, qvel=qvel))
-        state = self.reset_placed(state.replace(data=data), ev)
-        return MatchState(loop=state, ref=ref, comm=comm)
+        return self.reset_placed(state.replace(data=data), ev), ref
 
     def run_batch(self, ms: MatchState, params: MatchParams, frames, every: int = 0
                   ) -> tuple[MatchState, dict | None]:
