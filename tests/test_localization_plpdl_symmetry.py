@@ -242,3 +242,38 @@ def test_one_beacon_a_frame_narrows_a_spread_belief():
     spread = np.asarray(estimate(state)[1])
     assert np.all(spread[:, :2].max(1) < AgentConfig().lost_spread), spread
     assert np.all(_errors(est, truth)[0] < 0.2), est
+
+
+def test_a_kidnapped_confident_belief_reseeds_within_a_few_frames():
+    """A confident belief (0.1 m) 3 m from the truth, the robot seeing from the truth
+    what is there to see (facing a goal, clean percepts): the landmarks contradict the
+    belief, which reseeds and is within 0.3 m of the truth after 10 frames (1 s), in
+    each of four places."""
+    loc, init, step = _compiled()
+    truth = jnp.array([[-1.2, 0.3, np.pi], [1.5, -0.4, 0.1], [-0.5, 0.8, 3.0],
+                       [1.0, -0.6, -0.2]])
+    # the belief 3 m away, heading kept
+    believed = truth + jnp.array([[3.0, 0.0, 0.0], [-3.0, 0.0, 0.0], [1.8, -2.4, 0.0],
+                                  [-2.4, 1.8, 0.0]])
+    clean = SensorSim(p_miss=0.0, p_false=0.0)
+    state = init(believed)
+    for t in range(10):
+        seen = jax.vmap(lambda k, p: simulate_percepts(k, p, jnp.float32(0.0), loc.features,
+                                                       clean))(_keys(200 + t), truth)
+        state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(t))
+    err = np.hypot(*(np.asarray(est)[:, :2] - np.asarray(truth)[:, :2]).T)
+    assert np.all(err < 0.3), err
+
+
+def test_fused_takes_only_values_consistent_with_the_cluster():
+    """A value within ``FUSE_GATE`` std of the main cluster is fused with it (the
+    Gaussian product, closed form); one beyond it contradicts the cluster and is left as
+    it is, so it can neither narrow the belief nor be pulled into it."""
+    mean, spread = jnp.float32(1.0), jnp.float32(0.1)
+    centers, sigmas = jnp.array([1.1, 2.5]), jnp.array([0.2, 0.2])
+    fc, fs = plpdl._fused(centers, sigmas, mean, spread)
+    var = 0.1 ** 2 + 0.2 ** 2
+    np.testing.assert_allclose(fc[0], (1.0 * 0.2 ** 2 + 1.1 * 0.1 ** 2) / var, rtol=1e-6)
+    np.testing.assert_allclose(fs[0], 0.1 * 0.2 / np.sqrt(var), rtol=1e-6)
+    assert abs(2.5 - 1.0) > plpdl.FUSE_GATE * np.sqrt(var)
+    np.testing.assert_allclose([fc[1], fs[1]], [2.5, 0.2], rtol=1e-6)

@@ -94,6 +94,10 @@ GATE = 2.0
 # rad: the widest heading one landmark's bearing may imply (its std, from the bearing's
 # and the position's uncertainty) to be mixed in at all
 HEAD_SIGMA_MAX = 1.0
+# Gate of the Gaussian product (``_fused``): a value farther from the main cluster than
+# FUSE_GATE x hypot(cluster std, the value's std) contradicts it; its product with the
+# cluster would narrow the belief about the wrong place, so it is mixed in as it is
+FUSE_GATE = 3.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -420,11 +424,16 @@ def _fused(centers: jax.Array, sigmas: jax.Array, mean: jax.Array, spread: jax.A
     position across to 0.6 rad and 1.9 m (std; which post is which the colour does not
     say), and mixing them in took a robot standing at its known place from a spread of
     0.1 m to 1.9 m within four frames. Their product with the cluster is never wider
-    than it; a precise value (a lost belief) is left almost as it is."""
-    k = spread ** 2 / jnp.maximum(spread ** 2 + sigmas ** 2, 1e-12)
+    than it; a precise value (a lost belief) is left almost as it is. A value beyond
+    ``FUSE_GATE`` is no measurement of the cluster (a kidnap, a wrong match) and is
+    returned as it is."""
+    var = jnp.maximum(spread ** 2 + sigmas ** 2, 1e-12)
+    k = spread ** 2 / var
     off = wrap_angle(centers - mean) if circular else centers - mean
     moved = mean + k * off
-    return (wrap_angle(moved) if circular else moved), jnp.sqrt(k) * sigmas
+    moved = wrap_angle(moved) if circular else moved
+    inside = off ** 2 < FUSE_GATE ** 2 * var
+    return jnp.where(inside, moved, centers), jnp.where(inside, jnp.sqrt(k) * sigmas, sigmas)
 
 
 def memory_bytes(cfg: PLPDLConfig) -> int:
