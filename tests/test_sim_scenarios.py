@@ -4,6 +4,7 @@ belief, decision, motion controller, C MuJoCo physics), at CI sizes. The full-si
 
 import os
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -104,3 +105,18 @@ def test_striker_takes_the_ball_and_holds_it_unseen():
     assert held.any(axis=1).sum() >= 3, "the robots take the ball"
     assert (held & ~seen).sum() > 0.5 * held.sum(), "the held ball is mostly out of view"
     assert held.sum() > 0.1 * held.size
+
+
+def test_the_outer_wall_stops_the_torso():
+    """A torso past the carpet's outer wall (carpet 6 x 4 m) stays ``WALL_CLEARANCE``
+    inside it, with its velocity into the wall stopped and along it kept; on NumPy
+    (the C MuJoCo path) and JAX arrays alike."""
+    xy = np.array([[3.4, 0.5], [0.2, -2.3], [1.0, 1.0], [-3.1, 2.1]])
+    vxy = np.array([[0.3, 0.1], [0.1, -0.2], [0.5, 0.5], [-0.2, 0.4]])
+    lim = (3.0 - sc.WALL_CLEARANCE, 2.0 - sc.WALL_CLEARANCE)
+    want_xy = [[lim[0], 0.5], [0.2, -lim[1]], [1.0, 1.0], [-lim[0], lim[1]]]
+    want_v = [[0.0, 0.1], [0.1, 0.0], [0.5, 0.5], [0.0, 0.0]]
+    for array in (np.asarray, jnp.asarray):
+        got_xy, got_v = sc._at_walls(array(xy), array(vxy))
+        np.testing.assert_allclose(np.asarray(got_xy), want_xy, atol=1e-6)
+        np.testing.assert_allclose(np.asarray(got_v), want_v, atol=1e-6)

@@ -58,6 +58,11 @@ from aibojax.types import GameInfo, LandmarkObservations
 from aibojax.vision.default_tables import load_default_tables
 
 SCENARIOS = ("striker", "localize", "kidnap", "goalie")
+# The carpet's outer wall (the field's 300 mm white wall around the carpet, 2004 rules):
+# the scene's robots do not collide with walls (in a match the referee keeps them on the
+# field), so a scenario stops the robot's torso this far inside it, about half the
+# ERS-7's 240 mm body and its head.
+WALL_CLEARANCE = 0.15  # m
 LOCALIZATION = ("plpdl", "mcl_srl", "mcl", "markov", "oracle")
 
 
@@ -260,6 +265,25 @@ def _teleport(world: loop.LoopWorld, data, pose):
     return data.replace(qpos=qpos, qvel=data.qvel.at[v.start:v.start + 6].set(0.0))
 
 
+def _at_walls(xy, vxy):
+    """The torso's position ``xy`` (..., 2) m and velocity ``vxy`` (..., 2) m/s (world
+    frame) as the carpet's outer wall leaves them: a torso that would pass it stays
+    ``WALL_CLEARANCE`` inside, its velocity into the wall stopped. NumPy arrays (the C
+    MuJoCo path's float64 state) and JAX arrays alike."""
+    f = fieldlib.DEFAULT_FIELD
+    lim = np.array([f.carpet_length / 2, f.carpet_width / 2]) - WALL_CLEARANCE
+    stopped = xy.clip(-lim, lim)
+    return stopped, vxy * (stopped == xy)
+
+
+def _stop_at_walls(world: loop.LoopWorld, data):
+    """MJX data with the robot's free joint held inside the outer wall (``_at_walls``)."""
+    q, v = world.scene.robot_qpos(0), world.scene.robot_qvel(0)
+    xy, vxy = _at_walls(data.qpos[q.start:q.start + 2], data.qvel[v.start:v.start + 2])
+    return data.replace(qpos=data.qpos.at[q.start:q.start + 2].set(xy),
+                        qvel=data.qvel.at[v.start:v.start + 2].set(vxy))
+
+
 def _start_pose(world: loop.LoopWorld, qpos: jax.Array) -> jax.Array:
     """(3,) the robot's (x, y, yaw) in a qpos at rest (its free joint)."""
     q = qpos[world.scene.robot_qpos(0)]
@@ -335,6 +359,7 @@ def run_world(world: loop.LoopWorld, cfg: ScenarioConfig, key: jax.Array, qpos: 
         data = jax.lax.cond(k == when, lambda d: _teleport(world, d, kidnap), lambda d: d,
                             state.data)
         state, info = loop.step(world, state.replace(data=data), _game(cfg, state))
+        state = state.replace(data=_stop_at_walls(world, state.data))
         rec = _record(world, state, info)
         to = _put_back(cfg, rec.ball, rec.out)
         moved = jnp.any(to != rec.ball[:2])
@@ -385,6 +410,10 @@ def run_mujoco(world: loop.LoopWorld, cfg: ScenarioConfig, keys: jax.Array, qpos
                 [np.cos(yaw / 2), 0 * yaw, 0 * yaw, np.sin(yaw / 2)], -1)
             phys[:, 1 + nq + v.start:1 + nq + v.start + 6] = 0.0
         phys, state, info = physics.frame(phys, state, tick)
+        phys = phys.copy()  # FULLPHYSICS: the robot's free joint x, y and their velocity
+        at_q = slice(1 + q.start, 1 + q.start + 2)
+        at_v = slice(1 + nq + v.start, 1 + nq + v.start + 2)
+        phys[:, at_q], phys[:, at_v] = _at_walls(phys[:, at_q], phys[:, at_v])
         records.append(record(state, info))
         out = np.asarray(records[-1].out) & (cfg.name == "striker") & cfg.ball_out
         if out.any():  # the referee puts the ball back (FULLPHYSICS: time, qpos, qvel)
