@@ -56,9 +56,10 @@ def test_replay_reproduces_the_loop(replays, name):
 
 # On the calibrated leg odometry (the lower diagonal pair as stance, lagged and scaled
 # against C MuJoCo's true motion, its remaining error in the movement update) with the
-# Gaussian-product PLPDL update, the loop re-recorded 2026-12-16 19:50 gave 0.060 / 0.135 m
-# (median / p95), replayed 0.059 / 0.134 m; on the raw legs and the mixing update,
-# 0.242 / 1.32 m (eval/RESULTS.md, "The five-point path on the calibrated leg odometry").
+# Gaussian-product PLPDL update, the loop re-recorded 2026-12-16 20:05 (the outer wall
+# stopping the robot) gave 0.054 / 0.118 m (median / p95); on the raw legs and the mixing
+# update, 0.242 / 1.32 m (eval/RESULTS.md, "The five-point path on the calibrated leg
+# odometry").
 def test_five_point_path_error(replays):
     """The issue's target: median in-loop error on the five-point path <= 0.20 m."""
     cfg, trace, est = replays["localize"]
@@ -85,15 +86,12 @@ def test_leg_odometry_follows_the_true_motion(replays):
     assert heading <= 0.2, heading
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "re-recorded loop (2026-12-16 19:50): 6 of 8 back within 10 s; in worlds 0 and 1 the "
-    "kidnapped robot walks off the carpet (to |x| = 5 m: the scenario has no walls and no "
-    "referee for robots) before it sees a landmark, where PLPDL has no pose to reseed to "
-    "(eval/RESULTS.md, 'Kidnap: robots that walk off the carpet')"))
 def test_kidnap_recovery(replays):
     """The issue's target, as it reads: after a kidnap the belief is back within 0.3 m
     within 10 s in >= 80% of worlds, and held for 1 s as well (the scenario's default
-    ``recovered_hold``) in >= 60%."""
+    ``recovered_hold``) in >= 60%. The loop re-recorded with the outer wall: 8 of 8 (without
+    it two kidnapped robots walked off the carpet, eval/RESULTS.md, "Kidnap: robots that
+    walk off the carpet")."""
     cfg, trace, est = replays["kidnap"]
     replayed = trace.replace(estimate=est)
     back = sc.summarize(dataclasses.replace(cfg, recovered_hold=0.0), replayed)
