@@ -4,7 +4,6 @@
 # aibojax/sim/scenarios.py (ScenarioConfig).
 name: localize
 worlds: 8
-seconds: 20.0
 physics: mujoco
 seed: 1
 odometry: legs_raw

@@ -27,6 +27,7 @@ from aibojax.vision.pipeline import VisionConfig
 
 REPO = Path(__file__).resolve().parents[1]
 JOBS = {  # every configs/*.yaml and the dataclass it configures (module, class)
+    "leg_odometry": ("aibojax.sim.scenarios", "ScenarioConfig"),
     "localization": ("aibojax.localization.evaluation", "LocalizationEvalConfig"),
     "match": ("aibojax.match.config", "MatchJobConfig"),
     "scenarios": ("aibojax.sim.scenarios", "ScenarioConfig"),
