@@ -59,12 +59,13 @@ def test_closed_loop_with_every_stage_real():
 
 def test_striker_kicks_the_ball_at_the_goal_and_scores():
     """The true-pose oracle (the decision and motion on their own), four worlds of the
-    striker start, 12 s: every robot walks behind the ball and kicks it at least 1 m
-    toward the goal, walks after it and kicks again, and at least two score (measured:
-    two, at 6.3 and 9.5 s, the other two at 16.6 and 17.7 s; the look-ups for the goal
-    and the set-up kicks of balls beside it make goals later, 7 of 8 within 20 s,
-    eval/RESULTS.md). 12 s, not 10, so the second goal has 2.5 s of margin."""
-    cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=12.0,
+    striker start, 20 s (the issue's time): every robot walks behind the ball and kicks it
+    at least 1 m toward the goal, walks after it and kicks again, and at least two score.
+    Measured on the calibrated leg odometry and the outer wall (2026-12-16 20:20): goals at
+    7.7, 12.3 and 16.8 s, the fourth world none (on the raw legs: 6.3, 9.5, 16.6 and
+    17.7 s; the oracle's ball and goal memories ride on the odometry, and the approach is
+    chaotic: its trajectories part within 0.5 s of any change, eval/RESULTS.md)."""
+    cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=20.0,
                             physics="mujoco", localization="oracle", stop_scored=True)
     trace = sc.run(cfg, progress=False)
     result = sc.summarize(cfg, trace)
