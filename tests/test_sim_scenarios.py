@@ -59,8 +59,9 @@ def test_closed_loop_with_every_stage_real():
 
 def test_striker_kicks_the_ball_at_the_goal_and_scores():
     """The true-pose oracle (the decision and motion on their own), four worlds of the
-    striker start, 20 s (the issue's time): every robot walks behind the ball and kicks it
-    at least 1 m toward the goal, walks after it and kicks again, and at least two score.
+    striker start, 20 s (the closed-loop target's time): every robot walks behind the ball
+    and kicks it at least 1 m toward the goal, walks after it and kicks again, and at least
+    two score.
     Measured on the calibrated leg odometry and the outer wall (2026-12-16 20:20): goals at
     7.7, 12.3 and 16.8 s, the fourth world none (on the raw legs: 6.3, 9.5, 16.6 and
     17.7 s; the oracle's ball and goal memories ride on the odometry, and the approach is
