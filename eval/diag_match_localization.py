@@ -31,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from aibojax import field as fieldlib
+from aibojax.config import ConfigError
 from aibojax.io.common import atomic_write_text
 from aibojax.localization import observation as obslib
 from aibojax.localization.pwl import wrap_angle
@@ -189,9 +190,12 @@ def main(argv=None) -> int:
         ap.error(f"--frames {args.frames}: must be >= 2")
     if args.half_seconds is not None and args.half_seconds <= 0:
         ap.error(f"--half-seconds {args.half_seconds}: must be > 0")
-    match = ph.PhysicsMatch(ph.PhysicsMatchConfig(
-        per_side=args.per_side, localization=args.localization,
-        half_seconds=args.half_seconds or args.frames * ph.frame_period()))
+    try:
+        match = ph.PhysicsMatch(ph.PhysicsMatchConfig(
+            per_side=args.per_side, localization=args.localization,
+            half_seconds=args.half_seconds or args.frames * ph.frame_period()))
+    except ConfigError as e:
+        ap.error(str(e))
     if args.half_seconds is not None:
         args.frames = 2 * match.cfg.half_frames
     n = match.cfg.num_robots
