@@ -337,7 +337,8 @@ def test_kicker_aims_by_the_goal_it_saw_not_by_its_heading():
 
 def test_kicker_looks_for_a_near_ball_it_does_not_see():
     """A ball believed on the spot but unseen for ``GONE_AFTER`` s is not there: the kicker
-    looks for it (no kick, no standing at it); sooner it still waits for it."""
+    looks for it (no kick, no standing at it), backing off from the spot (``BLIND_BOX``);
+    sooner it still waits for it."""
     kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
     true = _on_spot_pose([1.2, 0.3], [2.7, 0.0])
     spot = np.asarray(bh.KICK_SPOT)
@@ -349,6 +350,13 @@ def test_kicker_looks_for_a_near_ball_it_does_not_see():
     assert int(soon.kick) == bh.NO_KICK and int(late.kick) == bh.NO_KICK
     assert not bool(soon.looking) and bool(late.looking) and float(late.turn) != 0.0
     assert not bool(bh.ball_gone(jnp.float32(bh.GONE_RANGE + 0.1), jnp.float32(9.0)))
+    # On the spot the ball lies where the camera does not reach: it backs off, turning.
+    assert abs(abs(float(late.direction)) - np.pi) < 1e-5 and float(late.speed) > 0.0
+    # One believed off to the side it looks for turning in place.
+    side = _world(true, [0.3, 0.45], t=5.0, goal_rel=goal)
+    turn = _decide(kicker, _with_frame(side, 5.0 + bh.GONE_AFTER + 0.1),
+                   _game(index=3, t=5.0 + bh.GONE_AFTER + 0.1))
+    assert bool(turn.looking) and float(turn.speed) == 0.0 and float(turn.turn) != 0.0
 
 
 def test_kicker_sets_up_a_ball_beside_the_goal():

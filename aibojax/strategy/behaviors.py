@@ -335,6 +335,21 @@ GONE_RANGE = 0.6  # m
 GONE_AFTER = 2.0  # s
 
 
+# Looking for one believed just in front (``BLIND_BOX``, robot frame: x from, x to,
+# |y| up to, m), the robot backs off while it turns (``BACK_OFF``) rather than turning
+# in place: there it lies under the chin or at the front legs, where the camera does
+# not reach at the scanning tilt and turning in place never brings it into view (C
+# MuJoCo closed loop, true pose: robots turned in place for 4-6 s beside such balls).
+BLIND_BOX = (-0.05, 0.35, 0.25)
+BACK_OFF = Walk(jnp.float32(jnp.pi), jnp.float32(0.5), jnp.float32(MAX_TURN), jnp.asarray(False))
+
+
+def in_blind_box(ball_rel: jax.Array) -> jax.Array:
+    """() bool: a robot-frame ball (2,) lies in ``BLIND_BOX``."""
+    return ((ball_rel[0] > BLIND_BOX[0]) & (ball_rel[0] < BLIND_BOX[1])
+            & (jnp.abs(ball_rel[1]) < BLIND_BOX[2]))
+
+
 def ball_gone(ball_dist: jax.Array, ball_age: jax.Array) -> jax.Array:
     """() bool: the believed ball, ``ball_dist`` () m away and last seen ``ball_age`` ()
     s ago, should have been seen by now."""

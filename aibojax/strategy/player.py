@@ -283,7 +283,8 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         i = game.player_index
         sit = situation(wm, game, half_length)
         # A robot that plays approach-and-kick never takes the ball under its chin, and
-        # looks for a near ball it does not see.
+        # looks for a near ball it does not see (backing off from one believed just in
+        # front of it, ``behaviors.BLIND_BOX``).
         gone = params.approach_kick & bh.ball_gone(sit.ball_dist,
                                                    wm.time - wm.last_update[wmlib.BALL])
         sit = sit._replace(holding=sit.holding & ~params.approach_kick,
@@ -313,6 +314,8 @@ def make_default_player(tsd: tsdlib.TeamStrategyDatabase,
         kick_walk = jax.tree.map(lambda a, b: jnp.where(look_up, a, b), stand, approach.walk)
         walk = walk_choice(sit, wm, i_grab, looking, targets[my_slot], walk_speed,
                            ball_decel, params, field.goal_depth, kick_walk)
+        back_off = gone & bh.in_blind_box(sit.ball_rel)
+        walk = jax.tree.map(lambda b, w: jnp.where(back_off, b, w), bh.BACK_OFF, walk)
         looking = looking | look_up
         head = jnp.where(looking, bh.head_scan(game.time),
                          jnp.clip(sit.ball_bearing, -bh.HEAD_PAN_LIMIT, bh.HEAD_PAN_LIMIT))
