@@ -7,7 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from aibojax.agent import AgentConfig, Sensors, make_agent
+from aibojax.agent import AgentConfig, Sensors, make_agent, tick
 from aibojax.agent.belief_input import HELD_BALL
 from aibojax.agent.sensors import camera_in_robot_frame
 from aibojax.belief import model as wmlib
@@ -132,3 +132,30 @@ def test_ball_felt_at_the_chin_is_held_without_seeing_it(agent):
     assert bool(wmlib.usable(state.belief)[wmlib.BALL])
     assert bool(cmd.owns_ball) and int(cmd.kick) < 0
     assert float(cmd.speed) > 0.1 and abs(float(cmd.direction)) < 0.1
+
+
+def test_robot_near_the_ball_stops_to_sweep_when_it_has_seen_no_landmark(agent):
+    """``relocalize_after`` s after the last goal or beacon, a localizing robot sweeps its
+    head once (``scan_period``), standing, and then plays on; the oracle never does; a
+    kick already chosen is never held up."""
+    cfg = agent.config
+    wait, sweep = cfg.relocalize_after, cfg.scan_period
+    due = [bool(agent._relocalize_due(jnp.float32(a))) for a in
+           (0.0, wait - 0.1, wait + 0.1, wait + sweep - 0.1, wait + sweep + 0.1,
+            2 * wait + sweep + 0.1)]
+    assert due == [False, False, True, True, False, True]
+    oracle = make_agent(agent.player, agent.tables, AgentConfig(localization="oracle"))
+    assert not bool(oracle._relocalize_due(jnp.float32(wait + 0.1)))
+    walk = pl.Command(direction=jnp.float32(0.3), speed=jnp.float32(0.8), turn=jnp.float32(0.2),
+                      owns_ball=jnp.bool_(False), head_pan=jnp.float32(0.0),
+                      kick=jnp.int32(-1), kick_angle=jnp.float32(0.0), role=jnp.int32(1),
+                      looking=jnp.bool_(False))
+    yes, no = jnp.bool_(True), jnp.bool_(False)
+    pans = [float(tick._active_perception(walk, no, yes, yes, jnp.float32(t), cfg).head_pan)
+            for t in np.linspace(0.0, sweep, 9)]
+    held = tick._active_perception(walk, no, yes, yes, jnp.float32(0.5), cfg)
+    assert float(held.speed) == 0.0 and float(held.turn) == 0.0 and bool(held.looking)
+    assert max(pans) - min(pans) > 2.0, "one sweep covers the pan range"
+    kick = tick._active_perception(walk.replace(kick=jnp.int32(0)), no, yes, yes,
+                                   jnp.float32(0.5), cfg)
+    assert int(kick.kick) == 0 and float(kick.speed) == pytest.approx(0.8)

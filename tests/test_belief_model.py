@@ -12,6 +12,8 @@ from aibojax.types import BeliefInput
 
 # One compiled update for every test here; it must not retrace across them.
 integrate = jax.jit(chex.assert_max_traces(wmlib.integrate, n=1))
+# ... and one for percepts with odometry (another pytree structure).
+integrate_odometry = jax.jit(wmlib.integrate)
 
 
 def _inbox(**ball):
@@ -120,7 +122,7 @@ def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
     no odometry it follows the pose estimate's change. ``seen_goal`` is fresh for
     ``max_age`` s after the sighting."""
     rng = np.random.default_rng(3)
-    step = jax.jit(wmlib.integrate)
+    step = integrate_odometry
     seen_rel = np.array([2.0, 0.5])
     first = _percepts(1.0, [0.3, -0.2, 0.4])
     first = first.replace(rel=first.rel.at[wmlib.GOALS.start + 1].set(jnp.asarray(seen_rel)),
@@ -142,7 +144,30 @@ def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
     assert not bool(wmlib.seen_goal(wm, jnp.int32(0), 100.0)[1])  # yellow never seen
     # Without odometry: the change of the pose estimate, from the sighting's pose.
     later = np.array([1.1, 0.4, -0.8])
-    wm = jax.jit(wmlib.integrate)(wm0, _percepts(1.5, later), _inbox())
+    wm = integrate(wm0, _percepts(1.5, later), _inbox())
     field_xy = np.array([0.3, -0.2]) + _rot(0.4) @ seen_rel
     np.testing.assert_allclose(np.asarray(wm.goal_seen[1]),
                                _rot(later[2]).T @ (field_xy - later[:2]), atol=1e-5)
+
+
+def test_unseen_ball_is_carried_on_odometry_not_on_the_pose():
+    """A ball seen once and then out of view stays, in the robot frame, where a point
+    fixed on the field is as the robot moves by its odometry (NumPy: the motion chained
+    in the field frame), whatever the pose estimate does meanwhile (here it jumps at
+    random every frame); its field-frame position stays where it was seen."""
+    rng = np.random.default_rng(5)
+    seen_rel = np.array([0.4, -0.1])
+    first = _percepts(1.0, [0.3, -0.2, 0.4], seen_ball_rel=seen_rel).replace(
+        odometry=jnp.zeros(3))
+    wm = integrate_odometry(wmlib.init_world_model(), first, _inbox())
+    seen_xy = np.asarray(wm.abs[wmlib.BALL])
+    pose, t = np.zeros(3), 1.0  # the robot's motion since, in the sighting's frame
+    for _ in range(20):
+        odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
+        pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
+        t += 1.0 / 30.0
+        per = _percepts(t, rng.normal(size=3)).replace(odometry=jnp.asarray(odo, jnp.float32))
+        wm = integrate_odometry(wm, per, _inbox())
+    np.testing.assert_allclose(np.asarray(wm.rel[wmlib.BALL]),
+                               _rot(pose[2]).T @ (seen_rel - pose[:2]), atol=1e-4)
+    np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), seen_xy, atol=1e-6)

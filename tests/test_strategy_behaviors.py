@@ -426,3 +426,28 @@ def test_slot_ties_are_broken_alike_in_every_program():
         np.arange(4) == 0)
     r, c = linear_sum_assignment(cost)
     np.testing.assert_allclose(cost[np.arange(4), alone[0]].sum(), cost[r, c].sum(), rtol=1e-6)
+
+
+def test_shot_target_is_inside_the_goal_and_straight_in_from_its_line():
+    """The shot's target lies behind the goal line; from any ball that is not set up
+    (``beside_goal``) the straight line to it crosses the goal line inside the mouth, and
+    a ball on the line beside the middle is kicked straight in, not along the line; the
+    robot on the spot for that shot kicks."""
+    hl, gw = 2.7, 0.8
+    target = jax.jit(bh.shot_target, static_argnums=(1, 2))
+    rng = np.random.default_rng(7)
+    for ball in rng.uniform([0.0, -1.5], [2.69, 1.5], (40, 2)):
+        if bool(bh.beside_goal(jnp.asarray(ball, jnp.float32), hl, gw)):
+            continue
+        aim = np.asarray(target(jnp.asarray(ball, jnp.float32), hl, gw))
+        assert aim[0] > hl
+        y_cross = ball[1] + (aim[1] - ball[1]) * (hl - ball[0]) / (aim[0] - ball[0])
+        assert abs(y_cross) < gw / 2, (ball, aim)
+    on_line = np.array([2.65, 0.1])
+    aim = np.asarray(target(jnp.asarray(on_line, jnp.float32), hl, gw))
+    assert abs(np.degrees(np.arctan2(*(aim - on_line)[::-1]))) < 5.0
+    kicker = pl.named_strategy("all_attack").replace(approach_kick=jnp.bool_(True))
+    pose = _on_spot_pose(on_line, aim)
+    goal = np.asarray(wmlib.to_robot(jnp.asarray(pose, jnp.float32), jnp.asarray([hl, 0.0])))
+    cmd = _decide(kicker, _world(pose, np.asarray(bh.KICK_SPOT), goal_rel=goal), _game(index=3))
+    assert int(cmd.kick) == bh.STRAIGHT

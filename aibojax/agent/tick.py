@@ -25,7 +25,12 @@ a walk whose error stays near 0.1 m; a moment's spread is no reason to stop.) Ot
 the head tracks the ball the belief holds through the motion controller's Look (report
 section 6.4: the head aims at a ground point, lowering the neck for a near ball;
 ``AgentState.look``), or, when the ball is unreliable, follows the player's own head
-choice (a scan for it). A frame with non-finite sensor values counts as lost and
+choice (a scan for it). A robot near the ball that has found no goal or beacon for
+``relocalize_after`` s stops and sweeps its head once (``scan_period``), then goes back
+to the ball: with the head on the ball it sees few landmarks, and its heading drifts on
+leg odometry (which misses turns) while it walks round the ball to its kick spot; the
+sweep gives the localizer landmarks again (report section 5.4: active perception when
+localization needs data). A frame with non-finite sensor values counts as lost and
 changes nothing else.
 """
 
@@ -70,7 +75,9 @@ class AgentConfig:
     asks. scan_period: s, one sweep of the landmark scan; scan_turn: turn fraction while
     lost. lost_plays_ball: a lost robot that knows where the ball is plays it rather than
     stopping to turn (off for a player that does not play the ball, such as the waypoint
-    walk of the localization scenarios: lost, it would walk on blind). frame_period: s
+    walk of the localization scenarios: lost, it would walk on blind). relocalize_after:
+    s without a goal or beacon found after which a robot near the ball stops for one
+    head sweep (0: never; the oracle, which knows its pose, never does). frame_period: s
     between ticks.
     """
 
@@ -82,6 +89,7 @@ class AgentConfig:
     scan_period: float = 2.0
     scan_turn: float = 0.2  # the learned walk turns the wrong way beyond about 0.2
     lost_plays_ball: bool = True
+    relocalize_after: float = 2.0
     frame_period: float = CAMERA_PERIOD
 
 
@@ -106,6 +114,8 @@ class AgentState:
     localization asked for more sensing in the last tick; ball_seen: () bool
     and landmarks_seen: () int32 (goals and beacons found) in the last frame;
     seen: the ``LandmarkObservations`` of the last frame's vision;
+    landmark_time: () s, the game time vision last found a goal or beacon (the start
+    counts as one);
     look: (2,) m, the ground point the head should aim at, robot frame (the ball as the
     belief holds it), used by the motion controller where look_valid () bool;
     frames: () int32 ticks run; key: PRNG key.
@@ -122,6 +132,7 @@ class AgentState:
     ball_seen: jax.Array
     landmarks_seen: jax.Array
     seen: LandmarkObservations
+    landmark_time: jax.Array
     look: jax.Array
     look_valid: jax.Array
     frames: jax.Array
@@ -155,6 +166,7 @@ class Agent:
                           sensing=jnp.asarray(pose is None),
                           ball_seen=jnp.asarray(False),
                           landmarks_seen=jnp.zeros((), jnp.int32), seen=empty_percepts(),
+                          landmark_time=jnp.zeros((), jnp.float32),
                           look=jnp.zeros(2, jnp.float32), look_valid=jnp.asarray(False),
                           frames=jnp.zeros((), jnp.int32), key=k_run)
 
@@ -193,19 +205,32 @@ class Agent:
         ball_known = wmlib.usable(wm)[wmlib.BALL]
         ball_near = ball_known & (jnp.linalg.norm(wm.rel[wmlib.BALL]) < cfg.track_ball_within)
         plays_ball = ball_known & cfg.lost_plays_ball
-        command = _active_perception(command, lost & ~plays_ball, sensing & ~ball_near,
+        lm = percepts.landmarks
+        landmarks = (jnp.sum(lm.goals_found) + jnp.sum(lm.beacons_found)) * ok
+        landmark_time = jnp.where(landmarks > 0, game.time, state.landmark_time)
+        relocalize = ball_near & self._relocalize_due(game.time - landmark_time)
+        command = _active_perception(command, lost & ~plays_ball,
+                                     (sensing & ~ball_near) | relocalize, relocalize,
                                      game.time, cfg)
         # The head follows the ball unless it scans (for landmarks or for the ball).
         track = ball_known & ~command.looking
-        lm = percepts.landmarks
         state = state.replace(
             loc=loc, belief=belief, time=game.time, lost=lost, spread_frames=spread_frames,
             sensing=sensing,
             ball_seen=percepts.ball.found & ok,
-            landmarks_seen=(jnp.sum(lm.goals_found) + jnp.sum(lm.beacons_found)) * ok, seen=obs,
+            landmarks_seen=landmarks, seen=obs, landmark_time=landmark_time,
             look=wm.rel[wmlib.BALL].astype(jnp.float32), look_valid=track,
             frames=state.frames + 1, key=k_next)
         return state, command
+
+    def _relocalize_due(self, age: jax.Array) -> jax.Array:
+        """() bool: ``age`` () s after the last goal or beacon found, the robot is in a
+        re-localizing sweep: one ``scan_period`` after each ``relocalize_after`` s
+        without a landmark (a sweep that finds none gives way to the play again)."""
+        wait, sweep = self.config.relocalize_after, self.config.scan_period
+        if self.localizer is None or wait <= 0:
+            return jnp.asarray(False)
+        return (age >= wait) & (age % (wait + sweep) >= wait)
 
     @property
     def _lost_frames(self) -> int:
@@ -243,19 +268,21 @@ def _requests_sensing(loc: Any) -> jax.Array:
     return jnp.asarray(False) if request is None else request
 
 
-def _active_perception(command: Command, lost: jax.Array, scan: jax.Array, time: jax.Array,
-                       cfg: AgentConfig) -> Command:
+def _active_perception(command: Command, lost: jax.Array, scan: jax.Array, halt: jax.Array,
+                       time: jax.Array, cfg: AgentConfig) -> Command:
     """The head sweeps its whole pan range where ``scan``; a ``lost`` robot also stops and
-    turns in place. A chosen kick (a blocking skill) or a held ball is never overridden."""
+    turns in place, a ``halt`` one stands. A chosen kick (a blocking skill) or a held
+    ball is never overridden."""
     phase = 2.0 * jnp.pi * time / cfg.scan_period
     sweep = jnp.sin(phase) * jnp.float32(C.HEAD_JOINT_RANGE[1][1])
     free = (command.kick < 0) & ~command.owns_ball
     turning = free & lost
+    standing = free & halt & ~lost
     scanning = free & (scan | lost)
     return command.replace(
         head_pan=jnp.where(scanning, sweep, command.head_pan),
-        speed=jnp.where(turning, 0.0, command.speed),
-        turn=jnp.where(turning, cfg.scan_turn, command.turn),
+        speed=jnp.where(turning | standing, 0.0, command.speed),
+        turn=jnp.where(turning, cfg.scan_turn, jnp.where(standing, 0.0, command.turn)),
         looking=command.looking | scanning,
     )
 

@@ -16,6 +16,11 @@ the robot's own pose; message positions (absolute) are converted to the robot fr
 same way. A fresh percept always replaces a slot; a message replaces it when its decayed
 reliability (times ``MESSAGE_BELIEF``) beats the slot's.
 
+The ball out of view keeps its robot-frame position moved by the robot's own odometry
+(the match's abstract robots, which have none, by the change of the pose estimate), not
+by the pose estimate: an estimate that jumps does not carry the ball away from where the
+robot saw it (its field-frame position stays where it was seen, for the team).
+
 Besides the slots, the world model remembers where each goal was last seen in the robot
 frame (``goal_seen``), moved by the robot's own odometry since: a kick aimed by it does
 not depend on the pose estimate's heading (``seen_goal``). Leg odometry's heading drifts
@@ -212,11 +217,16 @@ def integrate(wm: WorldModel, percepts: BeliefInput, inbox: Inbox) -> WorldModel
 
     dynamic_update = update & ~wm.constant
     absolute = jnp.where(dynamic_update[:, None], new_xy, wm.abs)
-    rel = jnp.where(percepts.seen[:, None], percepts.rel, to_robot(pose, absolute))
     m = inbox.messages
     heard = inbox.received & ~inbox.mate_dead
     odometry = (motion_between(wm.pose, pose) if percepts.odometry is None
                 else percepts.odometry)
+    # An unseen ball (no message either) stays where it was relative to the robot, moved
+    # by the robot's own motion: a jump of the pose estimate does not move it.
+    carried = (jnp.arange(NUM_SLOTS) == BALL) & ~update
+    rel = jnp.where(percepts.seen[:, None], percepts.rel,
+                    jnp.where(carried[:, None], to_robot(odometry, wm.rel),
+                              to_robot(pose, absolute)))
     # A point fixed on the field, seen at p before the robot moved by (d, dtheta) in its
     # own frame, lies at R(-dtheta) (p - d) after: ``to_robot`` with the motion as pose.
     goal_seen = jnp.where(percepts.seen[GOALS][:, None], percepts.rel[GOALS],

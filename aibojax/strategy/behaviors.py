@@ -328,6 +328,27 @@ def setup_point(half_length: float) -> jax.Array:
     return jnp.asarray([half_length - SETUP_DEPTH, 0.0], jnp.float32)
 
 
+# Where a shot at the goal aims: not at the middle of the goal line, which from a ball
+# near that line lies off to the side (from a ball on the line 7 cm beside the middle,
+# straight across: in the closed loop robots circled such balls for seconds and kicked
+# them along the line), but ``AIM_DEPTH`` behind the line, and, for a ball within
+# ``AIM_NEAR`` of the line, across the mouth toward the ball's side (up to
+# ``AIM_MARGIN`` inside a post on the line itself), so a ball in front of the goal is
+# kicked straight in.
+AIM_DEPTH = 0.15  # m, half the goal's depth
+AIM_NEAR = 1.0  # m
+AIM_MARGIN = 0.15  # m
+
+
+def shot_target(ball_team: jax.Array, half_length: float, goal_width: float) -> jax.Array:
+    """(2,) team-frame point a shot from the team-frame ball (2,) at the opponent goal
+    aims at (see ``AIM_DEPTH``)."""
+    closeness = jnp.clip(1.0 - (half_length - ball_team[0]) / AIM_NEAR, 0.0, 1.0)
+    reach = (goal_width / 2 - AIM_MARGIN) * closeness
+    return jnp.stack([jnp.float32(half_length + AIM_DEPTH),
+                      jnp.clip(ball_team[1], -reach, reach)])
+
+
 # The head tracks a ball within ``GONE_RANGE``; one believed there but not seen for
 # ``GONE_AFTER`` s is not there (kicked away out of view, or moved with a jump of the
 # pose estimate that carries it): the kicker looks for it instead of standing at it.
