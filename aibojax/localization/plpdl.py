@@ -17,7 +17,8 @@ coordinates that the percepts imply, are mixed in with belief p:
 - full poses from landmark pairs and from corners (``observation.pose_hypotheses``);
 - x, y from one landmark given the heading estimate, and the heading from one
   landmark given the position estimate;
-- x (or y) from one line given the heading (every field line is axis-aligned).
+- x (or y) from one line given the heading, and the heading up to a quarter turn from
+  the line's direction (every field line is axis-aligned).
 Each implied value is weighted by how well it agrees with the current densities plus
 a floor, so ambiguous percepts keep every match alive. A belief that is kept (no reset)
 takes each value as a measurement of its main cluster, their Gaussian product
@@ -98,6 +99,14 @@ HEAD_SIGMA_MAX = 1.0
 # FUSE_GATE x hypot(cluster std, the value's std) contradicts it; its product with the
 # cluster would narrow the belief about the wrong place, so it is mixed in as it is
 FUSE_GATE = 3.0
+# Heading from one field line: every field line is axis-aligned, so the field direction
+# of a seen line's foot is one of the four axis directions, and the one nearest the
+# estimate's gives the heading. Without it the heading between landmark sightings rests
+# on leg odometry alone: a striker with its head on the ball sees lines but few
+# landmarks, and its heading drifted 10-30 degrees while it walked round the ball (the
+# lines halve its heading error, replayed). Its std (rad) is about the line bearing's
+# error in the image; it enters with full weight.
+LINE_HEADING_SIGMA = 0.07
 
 
 @dataclasses.dataclass(frozen=True)
@@ -336,6 +345,14 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
                 * _gate(coord, pose[0], spread[0], s_line))
     w_line_y = (w_line * ~vertical * _agreement(state.y, coord, floor)
                 * _gate(coord, pose[1], spread[1], s_line))
+    # one line: the heading, the axis direction nearest the estimate's foot direction
+    quarter = 0.5 * jnp.pi
+    foot_dir = pose[2] + p.line_bearing
+    head_line = wrap_angle(jnp.round(foot_dir / quarter) * quarter - p.line_bearing)
+    s_line_head = jnp.full(head_line.shape, LINE_HEADING_SIGMA)
+    w_line_head = p.line_valid * jnp.maximum(
+        _agreement(state.theta, head_line, floor),
+        _gate(head_line, pose[2], spread[2], s_line_head, True))
 
     def cat(*a):
         return jnp.concatenate([jnp.reshape(v, -1) for v in a])
@@ -344,7 +361,8 @@ def _implied_values(state: PLPDLState, p: LandmarkObservations, features: FieldF
           cat(w_full, w_pos, w_line_x))
     ys = (cat(hyp.pose[:, 1], pos[..., 1], coord), cat(hyp.sigma[:, 1], s_pos, s_line),
           cat(w_full, w_pos, w_line_y))
-    ts = (cat(hyp.pose[:, 2], head), cat(hyp.sigma[:, 2], s_head), cat(w_full, w_head))
+    ts = (cat(hyp.pose[:, 2], head, head_line), cat(hyp.sigma[:, 2], s_head, s_line_head),
+          cat(w_full, w_head, w_line_head))
     return xs, ys, ts, hyp, supported, pose, spread
 
 
