@@ -277,3 +277,44 @@ def test_fused_takes_only_values_consistent_with_the_cluster():
     np.testing.assert_allclose(fs[0], 0.1 * 0.2 / np.sqrt(var), rtol=1e-6)
     assert abs(2.5 - 1.0) > plpdl.FUSE_GATE * np.sqrt(var)
     np.testing.assert_allclose([fc[1], fs[1]], [2.5, 0.2], rtol=1e-6)
+
+
+def test_one_field_line_corrects_a_drifted_heading():
+    """A belief at the true position whose heading drifted 0.25 rad (14 degrees; leg
+    odometry misses turns), 0.1 rad wide, sees one field line a frame and nothing else,
+    exactly, standing still, in four places. Every field line is axis-aligned, so the
+    line's bearing gives the heading up to a quarter turn: the implied value is the axis
+    direction nearest the estimate's foot direction less the bearing (closed form), and
+    within 2 s the heading is within 0.05 rad of the truth, the position within 0.15 m."""
+    loc, _, step = _compiled()
+    f = loc.features
+    truth = jnp.array([[1.5, 0.3, 0.1], [-1.0, -0.6, 2.9], [0.4, 0.9, 1.4],
+                       [-0.8, -1.2, -1.7]])
+    lines = [1, 0, 2, 3]  # the goal lines at x = +-2.7, the side lines at y = +-1.8
+    start = truth + jnp.array([0.0, 0.0, 0.25])
+    state = jax.vmap(lambda p: plpdl.init(None, LocalizationParams(), p, sigma=0.1,
+                                          cfg=plpdl.PLPDLConfig(24), features=f))(start)
+    p = empty_percepts()
+    seen = []
+    for q, i in zip(truth, lines, strict=True):
+        d, b = line_range_bearing(q, f.line_a[i:i + 1], f.line_b[i:i + 1])
+        seen.append(p.replace(line_dist=p.line_dist.at[0].set(d[0]),
+                              line_bearing=p.line_bearing.at[0].set(b[0]),
+                              line_valid=p.line_valid.at[0].set(True)))
+    seen = jax.tree.map(lambda *a: jnp.stack(a), *seen)
+    # the implied heading against the closed form, from the drifted belief
+    for w in range(BATCH):
+        one = jax.tree.map(lambda a, w=w: a[w], seen)
+        ts = plpdl._implied_values(jax.tree.map(lambda a, w=w: a[w], state), one, f,
+                                   jnp.asarray(False))[2]
+        b = float(one.line_bearing[0])
+        quarter = np.pi / 2
+        want = np.round((float(start[w, 2]) + b) / quarter) * quarter - b
+        got = np.asarray(ts[0])[-3]  # the line slots come last, the seen one first
+        assert abs(wrap_angle(jnp.float32(got - want))) < 1e-5, (w, got, want)
+        assert abs(wrap_angle(jnp.float32(got - truth[w, 2]))) < 1e-5, (w, got)
+    for t in range(20):
+        state, est = step(state, jnp.zeros((BATCH, 3)), seen, _keys(500 + t))
+    err = np.abs(np.asarray(wrap_angle(est[:, 2] - truth[:, 2])))
+    assert np.all(err < 0.05), err
+    assert np.all(_errors(est, truth)[0] < 0.15), est
