@@ -116,10 +116,19 @@ def _rot(a):
     return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
 
 
+def _jumped(rng, estimate, odo):
+    """A pose estimate (3,) that jumps: anywhere, its heading turned by the odometry's
+    turn plus 0.2 to 3 rad either way (more than ``TURN_JUMP``)."""
+    jump = rng.uniform(0.2, 3.0) * rng.choice([-1.0, 1.0])
+    assert abs(jump) > wmlib.TURN_JUMP
+    return np.r_[rng.normal(size=2), estimate[2] + odo[2] + jump]
+
+
 def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
     """A goal seen once stays, in the robot frame, where a point fixed on the field is as
-    the robot moves by its odometry (NumPy: the motion chained in the field frame); with
-    no odometry it follows the pose estimate's change. ``seen_goal`` is fresh for
+    the robot moves by its odometry (NumPy: the motion chained in the field frame), the
+    pose estimate jumping every frame; with no odometry it follows the pose estimate's
+    change. ``seen_goal`` is fresh for
     ``max_age`` s after the sighting."""
     rng = np.random.default_rng(3)
     step = integrate_odometry
@@ -131,11 +140,13 @@ def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
     wm0 = step(wmlib.init_world_model(), first, _inbox())
     pose, goal_world = np.zeros(3), seen_rel  # frame of the sighting
     wm, t = wm0, 1.0
+    estimate = np.asarray(first.pose)
     for _ in range(20):
         odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
         pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
         t += 1.0 / 30.0
-        per = _percepts(t, rng.normal(size=3)).replace(odometry=jnp.asarray(odo, jnp.float32))
+        estimate = _jumped(rng, estimate, odo)
+        per = _percepts(t, estimate).replace(odometry=jnp.asarray(odo, jnp.float32))
         wm = step(wm, per, _inbox())
     want = _rot(pose[2]).T @ (goal_world - pose[:2])
     rel, fresh = wmlib.seen_goal(wm, jnp.int32(1), 1.0)
@@ -154,7 +165,8 @@ def test_unseen_ball_is_carried_on_odometry_not_on_the_pose():
     """A ball seen once and then out of view stays, in the robot frame, where a point
     fixed on the field is as the robot moves by its odometry (NumPy: the motion chained
     in the field frame), whatever the pose estimate does meanwhile (here it jumps at
-    random every frame); its field-frame position stays where it was seen."""
+    random every frame, its heading more than ``TURN_JUMP`` off the odometry's turn);
+    its field-frame position stays where it was seen."""
     rng = np.random.default_rng(5)
     seen_rel = np.array([0.4, -0.1])
     first = _percepts(1.0, [0.3, -0.2, 0.4], seen_ball_rel=seen_rel).replace(
@@ -162,12 +174,51 @@ def test_unseen_ball_is_carried_on_odometry_not_on_the_pose():
     wm = integrate_odometry(wmlib.init_world_model(), first, _inbox())
     seen_xy = np.asarray(wm.abs[wmlib.BALL])
     pose, t = np.zeros(3), 1.0  # the robot's motion since, in the sighting's frame
+    estimate = np.asarray(first.pose)
     for _ in range(20):
         odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
         pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
         t += 1.0 / 30.0
-        per = _percepts(t, rng.normal(size=3)).replace(odometry=jnp.asarray(odo, jnp.float32))
+        estimate = _jumped(rng, estimate, odo)
+        per = _percepts(t, estimate).replace(odometry=jnp.asarray(odo, jnp.float32))
         wm = integrate_odometry(wm, per, _inbox())
     np.testing.assert_allclose(np.asarray(wm.rel[wmlib.BALL]),
                                _rot(pose[2]).T @ (seen_rel - pose[:2]), atol=1e-4)
     np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), seen_xy, atol=1e-6)
+
+
+def test_unseen_ball_turns_with_the_estimate_where_the_odometry_misreads_turns():
+    """A robot walking round in a curve, its leg odometry reading half of each turn
+    (plus noise), and a pose estimate that follows the true motion (corrected by what it
+    sees, 0.01 rad a frame std): the ball out of view is carried by the odometry's
+    translation and the estimate's turn (NumPy: that motion chained in the field frame),
+    so it stays where the true ball is within 1 cm. A lost robot (pose reliability 0)
+    carries it on the odometry alone."""
+    rng = np.random.default_rng(7)
+    seen_rel = np.array([0.5, 0.2])
+    start = np.array([0.3, -0.2, 0.4])
+    for reliability in (0.9, 0.0):
+        first = _percepts(1.0, start, seen_ball_rel=seen_rel).replace(odometry=jnp.zeros(3))
+        wm = integrate_odometry(wmlib.init_world_model(), first, _inbox())
+        truth, carried, estimate, t = np.zeros(3), np.zeros(3), start.copy(), 1.0
+        for _ in range(30):
+            true = rng.normal([0.01, 0.0, 0.03], [0.005, 0.003, 0.01])  # turning 0.9 rad/s
+            odo = np.r_[true[:2], 0.5 * true[2] + rng.normal(0.0, 0.005)]
+            turn = true[2] + rng.normal(0.0, 0.01)
+            assert abs(turn - odo[2]) < wmlib.TURN_JUMP
+            truth = np.r_[truth[:2] + _rot(truth[2]) @ true[:2], truth[2] + true[2]]
+            step = np.r_[odo[:2], turn if reliability > 0 else odo[2]]
+            carried = np.r_[carried[:2] + _rot(carried[2]) @ step[:2], carried[2] + step[2]]
+            estimate = np.r_[estimate[:2] + _rot(estimate[2]) @ odo[:2], estimate[2] + turn]
+            t += 1.0 / 30.0
+            per = _percepts(t, estimate).replace(odometry=jnp.asarray(odo, jnp.float32),
+                                                 pose_reliability=jnp.float32(reliability))
+            wm = integrate_odometry(wm, per, _inbox())
+        got = np.asarray(wm.rel[wmlib.BALL])
+        np.testing.assert_allclose(got, _rot(carried[2]).T @ (seen_rel - carried[:2]),
+                                   atol=1e-3)
+        true_rel = _rot(truth[2]).T @ (seen_rel - truth[:2])
+        if reliability > 0:
+            assert np.linalg.norm(got - true_rel) < 0.01, (got, true_rel)
+        else:
+            assert np.linalg.norm(got - true_rel) > 0.05, (got, true_rel)

@@ -16,16 +16,25 @@ the robot's own pose; message positions (absolute) are converted to the robot fr
 same way. A fresh percept always replaces a slot; a message replaces it when its decayed
 reliability (times ``MESSAGE_BELIEF``) beats the slot's.
 
-The ball out of view keeps its robot-frame position moved by the robot's own odometry
-(the match's abstract robots, which have none, by the change of the pose estimate), not
-by the pose estimate: an estimate that jumps does not carry the ball away from where the
-robot saw it (its field-frame position stays where it was seen, for the team).
+The ball out of view keeps its robot-frame position moved by the robot's own motion
+(``own_motion``; the match's abstract robots, which have no odometry, by the change of
+the pose estimate), not by the pose estimate: an estimate that jumps does not carry the
+ball away from where the robot saw it (its field-frame position stays where it was
+seen, for the team).
 
 Besides the slots, the world model remembers where each goal was last seen in the robot
-frame (``goal_seen``), moved by the robot's own odometry since: a kick aimed by it does
-not depend on the pose estimate's heading (``seen_goal``). Leg odometry's heading drifts
-about 7 degrees a second (median, C MuJoCo closed loop), so the memory is worth more than
+frame (``goal_seen``), moved by the robot's own motion since: a kick aimed by it does
+not depend on the pose estimate's heading (``seen_goal``). The memory is worth more than
 a pose estimate's heading only for a second or two.
+
+The robot's own motion: the translation its odometry read, and the turn of its pose
+estimate, unless that turn parts from the odometry's by more than ``TURN_JUMP`` in one
+frame (a jump of the estimate, not a motion) or the robot is lost; then the odometry's.
+Leg odometry misreads the striker's turns (its walk round the ball, backing off,
+turning at the scan's fraction: in a C MuJoCo closed loop of 32 worlds its turn over 2 s
+was off by a median 19 degrees, 68 at the 90th percentile, at times with the wrong
+sign), while the pose estimate, corrected by the field lines and landmarks it sees,
+turned within 6 (27) degrees of the truth over the same windows.
 """
 
 from __future__ import annotations
@@ -51,6 +60,10 @@ MESSAGE_BELIEF = 0.8  # a teammate's word counts a little less than one's own ey
 VELOCITY_GAIN = 0.5  # low-pass gain of the velocity estimate from successive positions
 VELOCITY_MAX_AGE = 1.0  # s; older positions give no velocity
 MAX_SPEED = 5.0  # m/s; velocity estimates are clipped to this
+# rad: a pose estimate that turns more than this off the odometry in one frame jumped
+# (a reseed, a mirror fix); a frame's true turn and the leg odometry's error in it are a
+# few hundredths at most (1 rad/s at 30 frames/s)
+TURN_JUMP = 0.1
 
 
 
@@ -67,7 +80,7 @@ class WorldModel:
     mate_role: (3,) int32 last reported role; mate_holds_ball: (3,) bool;
     mate_dead: (3,) bool, from the link tracker.
     goal_seen: (2, 2) float32 robot frame, m: each goal's centre (yellow, sky-blue) where
-    it was last seen (at ``last_update[GOALS]``), moved by the odometry since.
+    it was last seen (at ``last_update[GOALS]``), moved by the robot's motion since.
     """
 
     time: jax.Array
@@ -141,9 +154,23 @@ def motion_between(pose_before: jax.Array, pose_after: jax.Array) -> jax.Array:
     return jnp.concatenate([d, turn[None]])
 
 
+def own_motion(wm: WorldModel, percepts: BeliefInput) -> jax.Array:
+    """(3,) the robot's motion since the last update (dx, dy m in the robot frame then,
+    dtheta rad): the odometry's translation with the pose estimate's turn where that
+    turn is within ``TURN_JUMP`` of the odometry's and the robot is not lost (pose
+    reliability 0), else the odometry; without odometry, the pose estimate's change."""
+    estimated = motion_between(wm.pose, percepts.pose)
+    if percepts.odometry is None:
+        return estimated
+    odo = percepts.odometry
+    off = (estimated[2] - odo[2] + jnp.pi) % (2 * jnp.pi) - jnp.pi
+    trust = (jnp.abs(off) < TURN_JUMP) & (percepts.pose_reliability > 0)
+    return jnp.concatenate([odo[:2], jnp.where(trust, estimated[2:], odo[2:])])
+
+
 def seen_goal(wm: WorldModel, goal: jax.Array, max_age: float) -> tuple[jax.Array, jax.Array]:
     """Where goal ``goal`` () int32 (0 yellow, 1 sky-blue) was seen: (robot-frame
-    position (2,) m carried by odometry, () bool seen within ``max_age`` s)."""
+    position (2,) m carried by the robot's motion, () bool seen within ``max_age`` s)."""
     age = wm.time - wm.last_update[GOALS][goal]
     return wm.goal_seen[goal], age <= max_age
 
@@ -219,18 +246,17 @@ def integrate(wm: WorldModel, percepts: BeliefInput, inbox: Inbox) -> WorldModel
     absolute = jnp.where(dynamic_update[:, None], new_xy, wm.abs)
     m = inbox.messages
     heard = inbox.received & ~inbox.mate_dead
-    odometry = (motion_between(wm.pose, pose) if percepts.odometry is None
-                else percepts.odometry)
+    moved = own_motion(wm, percepts)
     # An unseen ball (no message either) stays where it was relative to the robot, moved
     # by the robot's own motion: a jump of the pose estimate does not move it.
     carried = (jnp.arange(NUM_SLOTS) == BALL) & ~update
     rel = jnp.where(percepts.seen[:, None], percepts.rel,
-                    jnp.where(carried[:, None], to_robot(odometry, wm.rel),
+                    jnp.where(carried[:, None], to_robot(moved, wm.rel),
                               to_robot(pose, absolute)))
     # A point fixed on the field, seen at p before the robot moved by (d, dtheta) in its
     # own frame, lies at R(-dtheta) (p - d) after: ``to_robot`` with the motion as pose.
     goal_seen = jnp.where(percepts.seen[GOALS][:, None], percepts.rel[GOALS],
-                          to_robot(odometry, wm.goal_seen))
+                          to_robot(moved, wm.goal_seen))
     return wm.replace(
         time=t,
         pose=pose,

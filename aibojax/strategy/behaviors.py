@@ -276,7 +276,7 @@ GOAL_FRESH = 3.0  # s
 NEAR_GOAL = 1.2  # m
 
 
-# The kick is aimed at the goal where the robot last saw it, carried on odometry
+# The kick is aimed at the goal where the robot last saw it, carried on the robot's motion
 # (``belief.model.seen_goal``), while that sighting is at most ``GOAL_MEMORY_S`` old: in
 # the closed loop (C MuJoCo, PLPDL, 95 kicks) a goal bearing carried 1 s on leg odometry
 # was off by 7 degrees (median; 22 at the 90th percentile), the pose estimate's heading

@@ -246,8 +246,8 @@ def kick_approach(sit: Situation, wm: wmlib.WorldModel, ball_speed: jax.Array,
     The aim: a ball beside the goal (``behaviors.beside_goal``) goes to the set-up point
     in front of it (placed by the pose estimate); any other at the attacked goal's
     ``behaviors.shot_target``, placed from the goal where the robot saw it within
-    ``behaviors.GOAL_MEMORY_S`` (carried on odometry), else where the pose estimate puts
-    it. A kick at the goal from farther than ``behaviors.NEAR_GOAL``
+    ``behaviors.GOAL_MEMORY_S`` (carried on the robot's motion), else where the pose
+    estimate puts it. A kick at the goal from farther than ``behaviors.NEAR_GOAL``
     waits for a fresh sighting of it (the kicker looks up); every kick waits for a ball
     seen within ``behaviors.BALL_FRESH``.
     """
