@@ -3,12 +3,16 @@ belief, decision, motion controller, C MuJoCo physics), at CI sizes. The full-si
 (32 to 1,024 worlds, 60 s) are in eval/eval_scenarios.py and eval/RESULTS.md."""
 
 import os
+import types
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from aibojax.config import ConfigError
+from aibojax.motion.controller import SKILL, WALK
+from aibojax.sim import closed_loop as loop
 from aibojax.sim import scenarios as sc
 
 SLOW = pytest.mark.skipif(not os.environ.get("AIBOJAX_SLOW_TESTS"),
@@ -122,3 +126,27 @@ def test_the_outer_wall_stops_the_torso():
         got_xy, got_v = sc._at_walls(array(xy), array(vxy))
         np.testing.assert_allclose(np.asarray(got_xy), want_xy, atol=1e-6)
         np.testing.assert_allclose(np.asarray(got_v), want_v, atol=1e-6)
+
+
+def test_leg_odometry_reads_no_motion_while_a_skill_plays():
+    """Over one motion frame in which the legs move, a walking robot's leg odometry reads
+    the legs' motion (``leg_increments``, composed onto the frame's total so far); a
+    robot whose controller plays a skill (a kick) reads none, its total unchanged: the
+    legs' stance model read each kick as a turn of about 50 degrees."""
+    world = sc.make_world(sc.ScenarioConfig(name="striker", worlds=1, physics="mujoco"))
+    robot = world.robots[0]
+    qpos = np.asarray(world.scene.stand_qpos, np.float32)
+    xmat = np.tile(np.eye(3, dtype=np.float32).reshape(1, 9), (world.scene.model.nbody, 1))
+    moved = qpos.copy()
+    moved[np.asarray(robot.leg_qpos)] += np.tile([0.0, 0.08, -0.05], 4).astype(np.float32)
+    before = types.SimpleNamespace(qpos=jnp.asarray(qpos), xmat=jnp.asarray(xmat))
+    after = types.SimpleNamespace(qpos=jnp.asarray(moved), xmat=jnp.asarray(xmat))
+    step = np.asarray(loop.leg_increments(world, before, after))
+    assert np.abs(step).max() > 1e-3, step
+    total = jnp.array([[0.05, 0.0, 0.1]])
+    motion = jax.tree.map(lambda x: jnp.stack([x]), world.motion.init())
+    walking = loop.legs_moved(world, total, before, after, motion.replace(mode=jnp.full(1, WALK)))
+    np.testing.assert_allclose(walking, loop.compose_motion(total, step), atol=1e-7)
+    kicking = loop.legs_moved(world, total, before, after,
+                              motion.replace(mode=jnp.full(1, SKILL)))
+    np.testing.assert_allclose(kicking, total, atol=0)

@@ -41,7 +41,7 @@ from aibojax.agent.sensors import (
     level_from_body,
 )
 from aibojax.comm.message import Inbox, empty_message
-from aibojax.motion.controller import MotionController, MotionState, idle_command
+from aibojax.motion.controller import SKILL, MotionController, MotionState, idle_command
 from aibojax.robot import constants as C
 from aibojax.sim.robot_sensors import (
     RobotIndex,
@@ -258,8 +258,7 @@ def advance(world: LoopWorld, state: LoopState) -> LoopState:
                                   lambda _, d: mjx.step(world.mjx_model, d),
                                   data.replace(ctrl=ctrl))
         after = refresh_kinematics(world, after)
-        return (after, motion, velocity, compose_motion(legs, leg_increments(world, data, after))
-                ), None
+        return (after, motion, velocity, legs_moved(world, legs, data, after, motion)), None
 
     carry = (state.data, state.motion, state.velocity, jnp.zeros((world.num_robots, 3)))
     (data, motion, velocity, legs), _ = jax.lax.scan(motion_frame, carry, None,
@@ -292,6 +291,18 @@ def leg_increments(world: LoopWorld, before, after) -> jax.Array:
         return leg_odometry(legs0, g0, legs1, g1)
 
     return jnp.stack([one(r) for r in world.robots])
+
+
+def legs_moved(world: LoopWorld, total: jax.Array, before, after,
+               motion: MotionState) -> jax.Array:
+    """(R, 3) ``total`` followed by every robot's leg odometry over one motion frame
+    (``leg_increments``), none for a robot whose controller plays a skill (a kick, the
+    grab, a get-up) in it: the robot's own motion module knows it plays one, and the
+    legs' stance model, made for the walk, reads a kick as a turn (C MuJoCo closed loop,
+    70 striker kicks: over the 1.3 s from a kick's start the leg odometry turned a
+    median 52 degrees, the torso 8)."""
+    step = leg_increments(world, before, after)
+    return compose_motion(total, jnp.where((motion.mode == SKILL)[:, None], 0.0, step))
 
 
 def compose_motion(total: jax.Array, step: jax.Array) -> jax.Array:
@@ -378,8 +389,7 @@ class MujocoPhysics:
         self._motion = jax.jit(jax.vmap(functools.partial(motion_targets, world)))
         self._moved = jax.jit(jax.vmap(lambda a, b: relative_motion(
             data_poses(world, a), data_poses(world, b))))
-        self._legs = jax.jit(jax.vmap(lambda total, a, b: compose_motion(
-            total, leg_increments(world, a, b))))
+        self._legs = jax.jit(jax.vmap(functools.partial(legs_moved, world)))
 
     def start(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
         m, d = self.model, self.scratch
@@ -418,7 +428,7 @@ class MujocoPhysics:
             phys = states[:, -1]
             before, kin = kin, self.kinematics(phys)
             if self.world.odometry in ("legs", "legs_raw"):
-                legs = self._legs(legs, before, kin)
+                legs = self._legs(legs, before, kin, motion)
         moved = legs if self.world.odometry in ("legs", "legs_raw") else self._moved(start, kin)
         return phys, with_moved(state.replace(data=kin, motion=motion, velocity=velocity),
                                 moved), info
