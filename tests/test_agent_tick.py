@@ -9,9 +9,10 @@ import pytest
 
 from aibojax.agent import AgentConfig, Sensors, make_agent, tick
 from aibojax.agent.belief_input import HELD_BALL
-from aibojax.agent.sensors import camera_in_robot_frame
+from aibojax.agent.sensors import body_height, camera_in_robot_frame
 from aibojax.belief import model as wmlib
 from aibojax.robot import constants as C
+from aibojax.robot.head import look_at
 from aibojax.sim.closed_loop import empty_inbox
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
@@ -42,10 +43,11 @@ def _sensors(image, head=HEAD, odometry=(0.0, 0.0, 0.0), chin=False):
                    chin=jnp.asarray(chin), oracle_pose=jnp.full(3, jnp.nan))
 
 
-def _frame(pose, head=HEAD, key=0):
+def _frame(pose, head=HEAD, key=0, ball=None):
     cam = camera_in_robot_frame(LEGS, head, GRAVITY)
+    ball = [pose[0] + 0.8, pose[1]] if ball is None else ball
     scene = render.Scene(robot_pose=jnp.asarray(pose, jnp.float32), robot_from_camera=cam,
-                         ball=jnp.array([pose[0] + 0.8, pose[1], 0.042]),
+                         ball=jnp.array([ball[0], ball[1], 0.042]),
                          robots=jnp.zeros((1, 3)), robot_team=jnp.zeros(1, jnp.int32),
                          robot_mask=jnp.zeros(1, bool), gain=jnp.float32(1.0))
     return render.render(scene, render.default_render_params(), jax.random.key(key)).image
@@ -159,3 +161,42 @@ def test_robot_near_the_ball_stops_to_sweep_when_it_has_seen_no_landmark(agent):
     kick = tick._active_perception(walk.replace(kick=jnp.int32(0)), no, yes, yes,
                                    jnp.float32(0.5), cfg)
     assert int(kick.kick) == 0 and float(kick.speed) == pytest.approx(0.8)
+
+
+def test_a_near_ball_unseen_for_a_while_is_looked_for_at_the_feet(agent):
+    """A ball believed 0.32 m away and not seen since: within ``search_near_after`` s the
+    head tracks it where the belief holds it; after that it looks down at ground points
+    sweeping across in front of the robot (``tick.NEAR_SEARCH``). Rendered and run
+    through vision, a ball 0.35 m ahead is found with the head on a search point and
+    not with the standing head (its camera sees no ground that near)."""
+    step = jax.jit(agent.step)
+    cfg = agent.config
+    state = agent.init(jax.random.key(4), pl.named_strategy("fuzzy_tsd"), 0, jnp.zeros(3))
+    ball = jnp.array([0.3, 0.1])
+    wm = state.belief
+    state = state.replace(belief=wm.replace(
+        rel=wm.rel.at[wmlib.BALL].set(ball), abs=wm.abs.at[wmlib.BALL].set(ball),
+        last_update=wm.last_update.at[wmlib.BALL].set(0.0),
+        reliability0=wm.reliability0.at[wmlib.BALL].set(0.9)))
+    black = jnp.zeros((C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3), jnp.uint8)
+    early, _ = step(state, _sensors(black), _game(cfg.search_near_after - 0.5))
+    assert bool(early.look_valid)
+    np.testing.assert_allclose(early.look, ball, atol=1e-3)
+    looks = []
+    for t in cfg.search_near_after + np.linspace(0.1, cfg.scan_period, 6):
+        searching, _ = step(state, _sensors(black), _game(t))
+        assert bool(searching.look_valid)
+        looks.append(np.asarray(searching.look))
+    looks = np.array(looks)
+    np.testing.assert_allclose(looks[:, 0], tick.NEAR_SEARCH[0])
+    assert np.abs(looks[:, 1]).max() <= tick.NEAR_SEARCH[1] + 1e-6
+    assert np.ptp(looks[:, 1]) > tick.NEAR_SEARCH[1], "the search sweeps across"
+    body = jnp.eye(4).at[2, 3].set(body_height(LEGS, GRAVITY))
+    down, reach = look_at(jnp.array([tick.NEAR_SEARCH[0], 0.0]), body)
+    assert bool(reach)
+    fresh = agent.init(jax.random.key(5), pl.named_strategy("fuzzy_tsd"), 0, jnp.zeros(3))
+    feet = (0.35, 0.05)
+    for head, found in ((down, True), (HEAD, False)):
+        image = _frame((0.0, 0.0, 0.0), head, ball=feet)
+        seen, _ = step(fresh, _sensors(image, head), _game(0.0))
+        assert bool(seen.ball_seen) == found, (head, found)

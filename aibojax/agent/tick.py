@@ -30,8 +30,15 @@ choice (a scan for it). A robot near the ball that has found no goal or beacon f
 to the ball: with the head on the ball it sees few landmarks, and its heading drifts on
 leg odometry (which misses turns) while it walks round the ball to its kick spot; the
 sweep gives the localizer landmarks again (report section 5.4: active perception when
-localization needs data). A frame with non-finite sensor values counts as lost and
-changes nothing else.
+localization needs data). A ball believed that near but not seen for ``search_near_after``
+s is looked for near the robot: the head looks down at ground points that sweep across
+in front of it (``NEAR_SEARCH``), whatever else the head was asked to do. The standing
+head (and its scan) sees no ground nearer than 0.67 m (the image's bottom edge): in a
+C MuJoCo closed loop of 32 striker worlds a ball 0.15-0.45 m from a robot that had not
+seen it for 2 s lay in none of its 714 images while the robot turned about it, and
+balls kicked against the goal's frame that bounced back 0.4-0.9 m behind the kicker
+lay in none of its images for 4-6 s of turning. A frame with non-finite sensor values
+counts as lost and changes nothing else.
 """
 
 from __future__ import annotations
@@ -61,6 +68,10 @@ from aibojax.types import (
 from aibojax.vision.pipeline import DEFAULT_PIPELINE, PipelineParams, VisionTables, perceive
 
 CAMERA_PERIOD = 1.0 / 30.0  # s, the ERS-7 camera's frame period
+# Robot-frame ground points (m) of the search for a near ball: ahead, and across by
+# up to the amplitude, one sweep a ``scan_period`` (about 45 degrees either way). Aimed
+# 0.45 m ahead, the standing robot's image spans the ground from 0.28 to 1.5 m.
+NEAR_SEARCH = (0.45, 0.45)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,7 +86,9 @@ class AgentConfig:
     asks. scan_period: s, one sweep of the landmark scan; scan_turn: turn fraction while
     lost. lost_plays_ball: a lost robot that knows where the ball is plays it rather than
     stopping to turn (off for a player that does not play the ball, such as the waypoint
-    walk of the localization scenarios: lost, it would walk on blind). relocalize_after:
+    walk of the localization scenarios: lost, it would walk on blind). search_near_after:
+    s a ball believed within ``track_ball_within`` goes unseen before the head looks for
+    it at the feet (0: never). relocalize_after:
     s without a goal or beacon found after which a robot near the ball stops for one
     head sweep (0: never; the oracle, which knows its pose, never does). frame_period: s
     between ticks.
@@ -89,6 +102,7 @@ class AgentConfig:
     scan_period: float = 2.0
     scan_turn: float = 0.2  # the learned walk turns the wrong way beyond about 0.2
     lost_plays_ball: bool = True
+    search_near_after: float = 2.0
     relocalize_after: float = 2.0
     frame_period: float = CAMERA_PERIOD
 
@@ -117,7 +131,8 @@ class AgentState:
     landmark_time: () s, the game time vision last found a goal or beacon (the start
     counts as one);
     look: (2,) m, the ground point the head should aim at, robot frame (the ball as the
-    belief holds it), used by the motion controller where look_valid () bool;
+    belief holds it, or a point of the search at the feet), used by the motion
+    controller where look_valid () bool;
     frames: () int32 ticks run; key: PRNG key.
     """
 
@@ -208,20 +223,34 @@ class Agent:
         lm = percepts.landmarks
         landmarks = (jnp.sum(lm.goals_found) + jnp.sum(lm.beacons_found)) * ok
         landmark_time = jnp.where(landmarks > 0, game.time, state.landmark_time)
-        relocalize = ball_near & self._relocalize_due(game.time - landmark_time)
+        search = ball_near & self._search_due(game.time - wm.last_update[wmlib.BALL],
+                                              command)
+        relocalize = ball_near & ~search & self._relocalize_due(game.time - landmark_time)
         command = _active_perception(command, lost & ~plays_ball,
                                      (sensing & ~ball_near) | relocalize, relocalize,
                                      game.time, cfg)
-        # The head follows the ball unless it scans (for landmarks or for the ball).
-        track = ball_known & ~command.looking
+        # The head follows the ball unless it scans (for landmarks or for the ball), or
+        # looks for a near ball at the feet.
+        track = ball_known & ~command.looking & ~search
+        phase = 2.0 * jnp.pi * game.time / cfg.scan_period
+        look = jnp.where(search, jnp.stack([NEAR_SEARCH[0], NEAR_SEARCH[1] * jnp.sin(phase)]),
+                         wm.rel[wmlib.BALL])
         state = state.replace(
             loc=loc, belief=belief, time=game.time, lost=lost, spread_frames=spread_frames,
             sensing=sensing,
             ball_seen=percepts.ball.found & ok,
             landmarks_seen=landmarks, seen=obs, landmark_time=landmark_time,
-            look=wm.rel[wmlib.BALL].astype(jnp.float32), look_valid=track,
+            look=look.astype(jnp.float32), look_valid=track | search,
             frames=state.frames + 1, key=k_next)
         return state, command
+
+    def _search_due(self, ball_age: jax.Array, command: Command) -> jax.Array:
+        """() bool: the ball, last seen ``ball_age`` () s ago, is looked for at the feet
+        (not while a kick or a held ball has the head)."""
+        wait = self.config.search_near_after
+        if wait <= 0:
+            return jnp.asarray(False)
+        return (ball_age >= wait) & (command.kick < 0) & ~command.owns_ball
 
     def _relocalize_due(self, age: jax.Array) -> jax.Array:
         """() bool: ``age`` () s after the last goal or beacon found, the robot is in a
