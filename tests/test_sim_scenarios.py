@@ -68,8 +68,9 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
     two score.
     Measured on the calibrated leg odometry and the outer wall (2026-12-16 20:20): goals at
     7.7, 12.3 and 16.8 s, the fourth world none (on the raw legs: 6.3, 9.5, 16.6 and
-    17.7 s; the oracle's ball and goal memories ride on the odometry, and the approach is
-    chaotic: its trajectories part within 0.5 s of any change, eval/RESULTS.md)."""
+    17.7 s); with the striker fixes of eval/RESULTS.md, "Striker on the calibrated
+    odometry", goals at 6.2 and 18.4 s (the approach is chaotic: its trajectories part
+    within 0.5 s of any change)."""
     cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=4, seconds=20.0,
                             physics="mujoco", localization="oracle", stop_scored=True)
     trace = sc.run(cfg, progress=False)
@@ -81,10 +82,11 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
 
 
 @SLOW
-@pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, closed-loop striker): "
-                   "11 of 32 (34%, 20-52%) measured 2026-12-16; PLPDL's heading over 20 "
-                   "degrees off at 28 of 76 kicks (15 within 1.2 m of the goal), and the kick's "
-                   "spread from vision's ball 2-3 cm off across at the spot")
+@pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, striker on the calibrated "
+                   "odometry): 25 of 32 (78%, 61-89%) measured 2026-12-16; five of the seven "
+                   "misses kicked a ball near the left post past it (the kick's spread from "
+                   "vision's ball 2-3 cm off across at the spot) and ran out of time after it "
+                   "was put back")
 def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
     within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement."""
