@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 
 from aibojax import field as fieldlib
+from aibojax.agent.sensors import LEG_ODOMETRY_SIGMA_THETA, LEG_ODOMETRY_SIGMA_XY
 from aibojax.config import ConfigError
+from aibojax.localization import LocalizationParams
 from aibojax.match import physics as ph
 from aibojax.match import referee
+from aibojax.sim import closed_loop as loop
 from aibojax.sim.scene import build_scene
 from aibojax.strategy import player as pl
 from aibojax.strategy import tsd as tsdlib
@@ -211,3 +214,14 @@ def test_a_recorded_match_round_trips(rolled, tmp_path):
     for k in replay.FIELDS:
         np.testing.assert_array_equal(got[k], one[k])
     assert got["leds"].dtype == bool and got["score"][-1].tolist() == [0, 1]
+
+
+def test_match_robots_localize_on_the_loops_calibrated_odometry(rolled):
+    match = rolled[0]
+    assert match.world.odometry == "legs"
+    params = match.world.agent.loc_params
+    assert params.odo_sigma_xy_abs == LEG_ODOMETRY_SIGMA_XY
+    assert params.odo_sigma_theta_abs == LEG_ODOMETRY_SIGMA_THETA
+    assert loop.localization_params("achieved") == LocalizationParams()
+    with pytest.raises(ValueError, match="'wheels'"):
+        loop.localization_params("wheels")

@@ -72,7 +72,8 @@ def _build(teams: tuple[str, ...], localization: str, localization_size: int,
            tables) -> Compiled:
     player = pl.make_default_player(tsdlib.build_tsd())
     agent = make_agent(player, tables, AgentConfig(localization=localization,
-                                                   localization_size=localization_size))
+                                                   localization_size=localization_size),
+                       loc_params=loop.localization_params())
     world = loop.LoopWorld.create(build_scene(len(teams), SCENE_FAST), agent,
                                   learned_controller())
     world = dataclasses.replace(world, teams=np.array([TEAM_INDEX[t] for t in teams],

@@ -264,7 +264,8 @@ class PhysicsMatch:
         player = pl.make_default_player(tsdlib.build_tsd() if tsd is None else tsd)
         agent = make_agent(player, load_default_tables(),
                            AgentConfig(localization=cfg.localization,
-                                       localization_size=cfg.localization_size))
+                                       localization_size=cfg.localization_size),
+                           loc_params=loop.localization_params())
         self.world = loop.LoopWorld.create(
             build_scene(cfg.num_robots, SCENE_SETTINGS[cfg.physics]), agent,
                                            learned_controller())

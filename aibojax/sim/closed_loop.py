@@ -34,6 +34,8 @@ from mujoco import rollout as mj_rollout
 
 from aibojax.agent import Agent, AgentState, Sensors
 from aibojax.agent.sensors import (
+    LEG_ODOMETRY_SIGMA_THETA,
+    LEG_ODOMETRY_SIGMA_XY,
     body_height,
     calibrated_leg_odometry,
     lagged_motion,
@@ -41,6 +43,7 @@ from aibojax.agent.sensors import (
     level_from_body,
 )
 from aibojax.comm.message import Inbox, empty_message
+from aibojax.localization import LocalizationParams
 from aibojax.motion.controller import MotionController, MotionState, idle_command
 from aibojax.robot import constants as C
 from aibojax.sim.robot_sensors import (
@@ -64,6 +67,21 @@ CHIN_REACH = 0.10  # m
 # the learned walk at half speed with the ball under the chin: 0.12 of 0.27 m/s).
 HOLD_STRIDE = 0.45
 ODOMETRY = ("commanded", "legs", "legs_raw", "achieved")
+
+
+def localization_params(odometry: str = "legs") -> LocalizationParams:
+    """A robot's localization parameters for the loop's ``odometry`` (``ODOMETRY``): on
+    the calibrated leg odometry ("legs") the movement update's noise is what is left of
+    that odometry's error against the true motion (``aibojax.agent.sensors.
+    LEG_ODOMETRY_SIGMA_XY``, ``_THETA``; Impossibles 2007 report, section 5.2: the
+    movement's probability density), else the defaults."""
+    if odometry not in ODOMETRY:
+        raise ValueError(f"odometry {odometry!r}: must be one of {list(ODOMETRY)}")
+    params = LocalizationParams()
+    if odometry != "legs":
+        return params
+    return params.replace(odo_sigma_xy_abs=LEG_ODOMETRY_SIGMA_XY,
+                          odo_sigma_theta_abs=LEG_ODOMETRY_SIGMA_THETA)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

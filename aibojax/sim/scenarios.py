@@ -32,7 +32,6 @@ from tqdm import tqdm
 from aibojax import distributed
 from aibojax import field as fieldlib
 from aibojax.agent import AgentConfig, make_agent
-from aibojax.agent.sensors import LEG_ODOMETRY_SIGMA_THETA, LEG_ODOMETRY_SIGMA_XY
 from aibojax.belief import model as wmlib
 from aibojax.config import ConfigError, checked, non_negative, one_of, positive
 from aibojax.io.common import (
@@ -194,15 +193,9 @@ def _player(cfg: ScenarioConfig):
 
 
 def localization_params(cfg: ScenarioConfig) -> LocalizationParams:
-    """The robot's localization parameters: on its calibrated leg odometry, the
-    movement update's noise is what is left of that odometry's error against the true
-    motion (``aibojax.agent.sensors.LEG_ODOMETRY_SIGMA_XY``, ``_THETA``; Impossibles 2007
-    report, section 5.2: the movement's probability density), else the defaults."""
-    params = LocalizationParams()
-    if cfg.odometry != "legs":
-        return params
-    return params.replace(odo_sigma_xy_abs=LEG_ODOMETRY_SIGMA_XY,
-                          odo_sigma_theta_abs=LEG_ODOMETRY_SIGMA_THETA)
+    """The robot's localization parameters for the scenario's odometry
+    (``aibojax.sim.closed_loop.localization_params``)."""
+    return loop.localization_params(cfg.odometry)
 
 
 def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
