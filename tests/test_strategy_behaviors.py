@@ -428,19 +428,67 @@ def test_slot_ties_are_broken_alike_in_every_program():
     np.testing.assert_allclose(cost[np.arange(4), alone[0]].sum(), cost[r, c].sum(), rtol=1e-6)
 
 
-def test_shot_target_is_inside_the_goal_and_straight_in_from_its_line():
-    """The shot's target lies behind the goal line; from any ball that is not set up
-    (``beside_goal``) the straight line to it crosses the goal line inside the mouth, and
-    a ball on the line beside the middle is kicked straight in, not along the line; the
-    robot on the spot for that shot kicks."""
+def test_shot_target_goes_past_a_keeper_through_the_widest_gap():
+    """With opponents between the ball and the goal the aim is the direction farthest
+    from both posts and from every covered direction (those passing within
+    ``BLOCKER_REACH`` of an opponent), against a NumPy search over 20,001 directions;
+    opponents behind the ball or not usable change nothing."""
+    hl, gw = 2.7, 0.8
+    target = jax.jit(bh.shot_target, static_argnums=(1, 2))
+
+    def brute(ball, opp, ok):
+        left = np.arctan2(gw / 2 - ball[1], hl - ball[0])
+        right = np.arctan2(-gw / 2 - ball[1], hl - ball[0])
+        a = np.linspace(right, left, 20001)
+        clear = np.minimum(a - right, left - a)
+        for o, v in zip(opp, ok, strict=True):
+            d = np.asarray(o) - ball
+            if v and d[0] > 0:
+                half = np.arcsin(min(1.0, bh.BLOCKER_REACH / np.linalg.norm(d)))
+                clear = np.minimum(clear, np.abs(a - np.arctan2(d[1], d[0])) - half)
+        return a[np.argmax(clear)]
+
+    cases = [((1.5, 0.1), [(2.45, 0.0), (0.0, 0.0)], [True, False]),
+             ((2.0, -0.3), [(2.45, 0.05), (2.2, 0.3)], [True, True]),
+             ((1.0, 0.5), [(2.45, -0.1), (0.5, 0.5)], [True, True]),  # one behind the ball
+             ((0.5, -1.0), [(2.4, 0.2), (1.5, -0.5)], [True, True])]
+    for ball, opp, ok in cases:
+        ball = np.asarray(ball)
+        aim = np.asarray(target(jnp.asarray(ball, jnp.float32), hl, gw,
+                                jnp.asarray(opp, jnp.float32), jnp.asarray(ok)))
+        got = np.arctan2(aim[1] - ball[1], aim[0] - ball[0])
+        np.testing.assert_allclose(got, brute(ball, opp, ok), atol=2e-4)
+        np.testing.assert_allclose(aim[0], hl + bh.AIM_DEPTH, atol=1e-5)
+    # a keeper in the middle of the mouth: the shot goes beside it, not at it
+    ball = np.array([1.5, 0.0])
+    aim = np.asarray(target(jnp.asarray(ball, jnp.float32), hl, gw,
+                            jnp.asarray([[2.45, 0.0]], jnp.float32), jnp.asarray([True])))
+    assert abs(np.arctan2(aim[1], aim[0] - ball[0])) > np.arcsin(bh.BLOCKER_REACH / 0.95)
+    free = np.asarray(target(jnp.asarray(ball, jnp.float32), hl, gw,
+                             jnp.asarray([[2.45, 0.0]], jnp.float32), jnp.asarray([False])))
+    np.testing.assert_allclose(free, [hl + bh.AIM_DEPTH, 0.0], atol=1e-5)
+
+
+def test_shot_target_bisects_the_mouth_and_is_straight_in_from_its_line():
+    """The shot's target lies ``AIM_DEPTH`` behind the goal line, on the bisector of the
+    angle under which the ball sees the mouth (the two posts' bearings from the ball, by
+    NumPy, are equally far from the aim's), so from any ball not set up (``beside_goal``)
+    the straight line to it crosses the goal line inside the mouth; a ball on the line
+    beside the middle is kicked straight in, not along the line; the robot on the spot
+    for that shot kicks."""
     hl, gw = 2.7, 0.8
     target = jax.jit(bh.shot_target, static_argnums=(1, 2))
     rng = np.random.default_rng(7)
-    for ball in rng.uniform([0.0, -1.5], [2.69, 1.5], (40, 2)):
+    balls = np.concatenate([rng.uniform([0.0, -1.5], [2.69, 1.5], (40, 2)),
+                            [[2.6, 0.5], [2.6, -0.55], [2.3, 0.9]]])  # near a post
+    for ball in balls:
         if bool(bh.beside_goal(jnp.asarray(ball, jnp.float32), hl, gw)):
             continue
         aim = np.asarray(target(jnp.asarray(ball, jnp.float32), hl, gw))
-        assert aim[0] > hl
+        np.testing.assert_allclose(aim[0], hl + bh.AIM_DEPTH, atol=1e-5)
+        left, mid, right = (np.arctan2(p[1] - ball[1], p[0] - ball[0])
+                            for p in ([hl, gw / 2], aim, [hl, -gw / 2]))
+        np.testing.assert_allclose(left - mid, mid - right, atol=1e-4)
         y_cross = ball[1] + (aim[1] - ball[1]) * (hl - ball[0]) / (aim[0] - ball[0])
         assert abs(y_cross) < gw / 2, (ball, aim)
     on_line = np.array([2.65, 0.1])

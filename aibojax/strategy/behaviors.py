@@ -328,25 +328,53 @@ def setup_point(half_length: float) -> jax.Array:
     return jnp.asarray([half_length - SETUP_DEPTH, 0.0], jnp.float32)
 
 
-# Where a shot at the goal aims: not at the middle of the goal line, which from a ball
-# near that line lies off to the side (from a ball on the line 7 cm beside the middle,
-# straight across: in the closed loop robots circled such balls for seconds and kicked
-# them along the line), but ``AIM_DEPTH`` behind the line, and, for a ball within
-# ``AIM_NEAR`` of the line, across the mouth toward the ball's side (up to
-# ``AIM_MARGIN`` inside a post on the line itself), so a ball in front of the goal is
-# kicked straight in.
+# Where a shot at the goal aims: the middle of the widest part of the mouth, as the ball
+# sees it, that no opponent between the ball and the goal covers, placed ``AIM_DEPTH``
+# behind the goal line, so the forward kick's own spread (15-25 degrees wide when
+# vision's ball is 2-3 cm off across at the spot) has the most room on both sides. With
+# the mouth free that is the bisector of its angle. Aimed at the middle of the goal
+# line, a ball on that line beside the middle is kicked along the line; aimed across the
+# mouth toward the ball's side, a ball near a post was shot a few degrees inside that
+# post (from (2.6, 0.5) m: 3 of the mouth's 39 degrees) and past it, in 5 of 7 misses of
+# the closed-loop striker; and in 4v4 physics matches against switched-off robots the
+# shots at the mouth's middle stopped against the keeper standing in it.
 AIM_DEPTH = 0.15  # m, half the goal's depth
-AIM_NEAR = 1.0  # m
-AIM_MARGIN = 0.15  # m
+# An opponent covers the directions that pass within this of its centre: half an
+# ERS-7's width across its legs (about 0.2 m) plus the ball's radius (0.04 m).
+BLOCKER_REACH = 0.14  # m
 
 
-def shot_target(ball_team: jax.Array, half_length: float, goal_width: float) -> jax.Array:
+def shot_target(ball_team: jax.Array, half_length: float, goal_width: float,
+                blockers: jax.Array | None = None,
+                blocker_ok: jax.Array | None = None) -> jax.Array:
     """(2,) team-frame point a shot from the team-frame ball (2,) at the opponent goal
-    aims at (see ``AIM_DEPTH``)."""
-    closeness = jnp.clip(1.0 - (half_length - ball_team[0]) / AIM_NEAR, 0.0, 1.0)
-    reach = (goal_width / 2 - AIM_MARGIN) * closeness
-    return jnp.stack([jnp.float32(half_length + AIM_DEPTH),
-                      jnp.clip(ball_team[1], -reach, reach)])
+    aims at (see ``AIM_DEPTH``). ``blockers`` (K, 2) team-frame opponents, those flagged
+    in ``blocker_ok`` (K,) bool counted where they stand between the ball and the goal
+    line; where they cover the whole mouth, its bisector."""
+    if blockers is None:
+        blockers, blocker_ok = jnp.zeros((0, 2), jnp.float32), jnp.zeros((0,), bool)
+    bearing = lambda p: jnp.arctan2(p[..., 1] - ball_team[1], p[..., 0] - ball_team[0])  # noqa: E731
+    left = bearing(jnp.asarray([half_length, goal_width / 2], jnp.float32))
+    right = bearing(jnp.asarray([half_length, -goal_width / 2], jnp.float32))
+    rel = blockers - ball_team
+    dist = jnp.linalg.norm(rel, axis=-1)
+    ahead = blocker_ok & (rel[:, 0] > 0.0) & (blockers[:, 0] < half_length)
+    centre = bearing(blockers)
+    spread = jnp.arcsin(jnp.clip(BLOCKER_REACH / jnp.maximum(dist, 1e-6), 0.0, 1.0))
+
+    def clearance(a):  # rad to the nearest post or covered direction, negative inside one
+        covered = jnp.where(ahead, jnp.abs(a - centre) - spread, jnp.inf)
+        return jnp.minimum(jnp.minimum(a - right, left - a), covered.min(initial=jnp.inf))
+
+    # The widest free stretch's middle lies halfway between two of its edges.
+    edges = jnp.concatenate([jnp.stack([right, left]), centre - spread, centre + spread])
+    mids = 0.5 * (edges[:, None] + edges[None]).reshape(-1)
+    scores = jax.vmap(clearance)(mids)
+    middle = 0.5 * (left + right)
+    aim = jnp.where(scores.max() > 0.0, mids[jnp.argmax(scores)], middle)
+    # A ball on or past the goal line (in the goal, or out) still gets a point ahead.
+    depth = jnp.maximum(half_length + AIM_DEPTH - ball_team[0], 0.05)
+    return ball_team + depth * jnp.stack([1.0, jnp.tan(jnp.clip(aim, -1.4, 1.4))])
 
 
 # The head tracks a ball within ``GONE_RANGE``; one believed there but not seen for

@@ -245,7 +245,8 @@ def kick_approach(sit: Situation, wm: wmlib.WorldModel, ball_speed: jax.Array,
 
     The aim: a ball beside the goal (``behaviors.beside_goal``) goes to the set-up point
     in front of it (placed by the pose estimate); any other at the attacked goal's
-    ``behaviors.shot_target``, placed from the goal where the robot saw it within
+    ``behaviors.shot_target`` (clear of the opponents it believes in the way), placed
+    from the goal where the robot saw it within
     ``behaviors.GOAL_MEMORY_S`` (carried on the robot's motion), else where the pose
     estimate puts it. A kick at the goal from farther than ``behaviors.NEAR_GOAL``
     waits for a fresh sighting of it (the kicker looks up); every kick waits for a ball
@@ -255,7 +256,10 @@ def kick_approach(sit: Situation, wm: wmlib.WorldModel, ball_speed: jax.Array,
     seen_rel, fresh = wmlib.seen_goal(wm, (sit.sign > 0).astype(jnp.int32), bh.GOAL_MEMORY_S)
     setup_rel = wmlib.to_robot(wm.pose, sit.sign * bh.setup_point(half_length))
     # The shot's target, placed from the goal's centre (seen, or where the pose puts it).
-    offset = sit.sign * bh.shot_target(sit.ball_team, half_length, goal_width) - sit.goal_xy
+    keepers = sit.sign * wm.abs[wmlib.OPPONENTS]
+    target = bh.shot_target(sit.ball_team, half_length, goal_width, keepers,
+                            wmlib.usable(wm)[wmlib.OPPONENTS])
+    offset = sit.sign * target - sit.goal_xy
     offset_rel = wmlib.to_robot(jnp.stack([0.0, 0.0, wm.pose[2]]), offset)
     aim = jnp.where(beside, setup_rel,
                     jnp.where(fresh, seen_rel, sit.goal_rel) + offset_rel)
