@@ -83,10 +83,10 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, striker on the calibrated "
-                   "odometry): 25 of 32 (78%, 61-89%) measured 2026-12-16; five of the seven "
-                   "misses kicked a ball near the left post past it (the kick's spread from "
-                   "vision's ball 2-3 cm off across at the spot) and ran out of time after it "
-                   "was put back")
+                   "odometry): 21 of 32 (66%, 48-80%) measured 2026-12-16 with the shot at the "
+                   "mouth's bisector (seed 1: 24 of 32; without that aim 25 and 20, so 45 of "
+                   "64 = 70% either way); in most misses the first kick, from 1.9 m, went "
+                   "20-45 degrees left and left the ball beside the goal for a set-up kick")
 def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
     within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement."""
