@@ -84,11 +84,10 @@ MATCHES, HALF_SECONDS = 4, 30.0
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason=(
-    "measured 2026-12-16 with the kick play, 2 matches of 2 x 20 s (C MuJoCo): oracle "
-    "0-0 and 1-0; PLPDL, lost in 16% of the robot-frames since the Gaussian-product "
-    "update (74-80% before), 0-0 twice with 4 and 6 kicks commanded: the striker circles "
-    "the kick's spot for seconds before a kick fires (eval/RESULTS.md, 'Why PLPDL was "
-    "lost in the 4v4, and the fix')"))
+    "measured 2026-12-16 23:00 on this code (the test's 4 matches, seed 0): 2 won, 2 "
+    "drawn, none lost, so not the 3 wins asked; over 8 matches (seeds 0 and 1) 4 won, 4 "
+    "drawn, goal difference +0.75 a match, t interval -0.12 to +1.62 (eval/RESULTS.md, "
+    "'Four against four switched off, on the striker's fixes')"))
 def test_a_team_of_4_beats_a_team_switched_off():
     match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=4, half_seconds=HALF_SECONDS))
     assert match.cfg.play == "kick"
