@@ -124,6 +124,21 @@ def _jumped(rng, estimate, odo):
     return np.r_[rng.normal(size=2), estimate[2] + odo[2] + jump]
 
 
+def _walk_with_jumping_estimate(step, wm, rng, estimate, frames=20):
+    """``frames`` camera frames from t = 1 s of a random walk read by the odometry, the
+    pose estimate jumping every frame (``_jumped``): (the world model, the true motion
+    (3,) chained in the frame of the start)."""
+    pose, t = np.zeros(3), 1.0
+    for _ in range(frames):
+        odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
+        pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
+        t += 1.0 / 30.0
+        estimate = _jumped(rng, estimate, odo)
+        per = _percepts(t, estimate).replace(odometry=jnp.asarray(odo, jnp.float32))
+        wm = step(wm, per, _inbox())
+    return wm, pose
+
+
 def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
     """A goal seen once stays, in the robot frame, where a point fixed on the field is as
     the robot moves by its odometry (NumPy: the motion chained in the field frame), the
@@ -138,16 +153,8 @@ def test_goal_memory_is_carried_on_odometry_and_on_the_pose_without_it():
                           seen=first.seen.at[wmlib.GOALS.start + 1].set(True),
                           odometry=jnp.zeros(3))
     wm0 = step(wmlib.init_world_model(), first, _inbox())
-    pose, goal_world = np.zeros(3), seen_rel  # frame of the sighting
-    wm, t = wm0, 1.0
-    estimate = np.asarray(first.pose)
-    for _ in range(20):
-        odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
-        pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
-        t += 1.0 / 30.0
-        estimate = _jumped(rng, estimate, odo)
-        per = _percepts(t, estimate).replace(odometry=jnp.asarray(odo, jnp.float32))
-        wm = step(wm, per, _inbox())
+    goal_world = seen_rel  # frame of the sighting
+    wm, pose = _walk_with_jumping_estimate(step, wm0, rng, np.asarray(first.pose))
     want = _rot(pose[2]).T @ (goal_world - pose[:2])
     rel, fresh = wmlib.seen_goal(wm, jnp.int32(1), 1.0)
     np.testing.assert_allclose(np.asarray(rel), want, atol=1e-4)
@@ -173,15 +180,8 @@ def test_unseen_ball_is_carried_on_odometry_not_on_the_pose():
         odometry=jnp.zeros(3))
     wm = integrate_odometry(wmlib.init_world_model(), first, _inbox())
     seen_xy = np.asarray(wm.abs[wmlib.BALL])
-    pose, t = np.zeros(3), 1.0  # the robot's motion since, in the sighting's frame
-    estimate = np.asarray(first.pose)
-    for _ in range(20):
-        odo = rng.normal([0.01, 0.0, 0.0], [0.01, 0.005, 0.05])
-        pose = np.r_[pose[:2] + _rot(pose[2]) @ odo[:2], pose[2] + odo[2]]
-        t += 1.0 / 30.0
-        estimate = _jumped(rng, estimate, odo)
-        per = _percepts(t, estimate).replace(odometry=jnp.asarray(odo, jnp.float32))
-        wm = integrate_odometry(wm, per, _inbox())
+    # the robot's motion since, in the sighting's frame
+    wm, pose = _walk_with_jumping_estimate(integrate_odometry, wm, rng, np.asarray(first.pose))
     np.testing.assert_allclose(np.asarray(wm.rel[wmlib.BALL]),
                                _rot(pose[2]).T @ (seen_rel - pose[:2]), atol=1e-4)
     np.testing.assert_allclose(np.asarray(wm.abs[wmlib.BALL]), seen_xy, atol=1e-6)
