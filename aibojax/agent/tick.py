@@ -232,8 +232,8 @@ class Agent:
         # The head follows the ball unless it scans (for landmarks or for the ball), or
         # looks for a near ball at the feet.
         track = ball_known & ~command.looking & ~search
-        phase = 2.0 * jnp.pi * game.time / cfg.scan_period
-        look = jnp.where(search, jnp.stack([NEAR_SEARCH[0], NEAR_SEARCH[1] * jnp.sin(phase)]),
+        look = jnp.where(search, jnp.stack([NEAR_SEARCH[0],
+                                            NEAR_SEARCH[1] * _sweep(game.time, cfg)]),
                          wm.rel[wmlib.BALL])
         state = state.replace(
             loc=loc, belief=belief, time=game.time, lost=lost, spread_frames=spread_frames,
@@ -297,13 +297,18 @@ def _requests_sensing(loc: Any) -> jax.Array:
     return jnp.asarray(False) if request is None else request
 
 
+def _sweep(time: jax.Array, cfg: AgentConfig) -> jax.Array:
+    """() in [-1, 1] at game time ``time`` () s: where the head's sweeps are, one each
+    ``cfg.scan_period`` (the landmark scan's pan, the near-ball search's ground point)."""
+    return jnp.sin(2.0 * jnp.pi * time / cfg.scan_period)
+
+
 def _active_perception(command: Command, lost: jax.Array, scan: jax.Array, halt: jax.Array,
                        time: jax.Array, cfg: AgentConfig) -> Command:
     """The head sweeps its whole pan range where ``scan``; a ``lost`` robot also stops and
     turns in place, a ``halt`` one stands. A chosen kick (a blocking skill) or a held
     ball is never overridden."""
-    phase = 2.0 * jnp.pi * time / cfg.scan_period
-    sweep = jnp.sin(phase) * jnp.float32(C.HEAD_JOINT_RANGE[1][1])
+    sweep = _sweep(time, cfg) * jnp.float32(C.HEAD_JOINT_RANGE[1][1])
     free = (command.kick < 0) & ~command.owns_ball
     turning = free & lost
     standing = free & halt & ~lost

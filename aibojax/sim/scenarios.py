@@ -202,10 +202,10 @@ def make_world(cfg: ScenarioConfig) -> loop.LoopWorld:
     """The one-robot closed-loop world of a scenario."""
     player, _ = _player(cfg)
     plays_ball = cfg.name not in ("localize", "kidnap")
+    # The waypoint walk of the localization scenarios has no reason to look for the ball.
     config = AgentConfig(localization=cfg.localization, localization_size=cfg.localization_size,
-                         lost_spread=cfg.lost_spread, lost_plays_ball=plays_ball)
-    if not plays_ball:  # the waypoint walk has no reason to look for the ball
-        config = dataclasses.replace(config, search_near_after=0.0)
+                         lost_spread=cfg.lost_spread, lost_plays_ball=plays_ball,
+                         search_near_after=AgentConfig.search_near_after if plays_ball else 0.0)
     agent = make_agent(player, load_default_tables(), config,
                        loc_params=localization_params(cfg))
     return loop.LoopWorld.create(build_scene(1), agent, learned_controller(),
