@@ -110,7 +110,13 @@ def pixel_to_plane(
       points (..., 3) float32 in the pose's frame, metres, and valid (...,) bool: the
       ray meets the plane in front of the camera. Invalid points are zero.
     """
-    d = pixel_rays(pose, xy, intr)
+    return ray_to_plane(pose, pixel_rays(pose, xy, intr), height)
+
+
+def ray_to_plane(pose: jax.Array, d: jax.Array, height=0.0) -> tuple[jax.Array, jax.Array]:
+    """Intersect rays from the camera along directions d (..., 3) (the pose's frame, any
+    length) with the plane z = height: points (..., 3) and valid (...,) as
+    ``pixel_to_plane``."""
     origin = pose[:3, 3]
     dz = d[..., 2]
     t = (height - origin[2]) / jnp.where(jnp.abs(dz) > 1e-9, dz, 1e-9)

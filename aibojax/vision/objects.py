@@ -8,9 +8,11 @@ the floor); with the robot-frame pose they are relative to the robot, metres.
   for only in a window over the blob's bounding box, see ``fit_ball_circle``) are
   binned by angle around the blob centroid; the farthest border pixel of each bin is
   kept, and the circle through each of 16 triples of bins about 120 degrees apart is
-  averaged (centre and radius). The centre ray meets the plane z = ball radius at the
-  ball; where it does not (a ball above the camera's horizon), the range from the
-  apparent radius is used instead.
+  averaged (the image centre and radius). The ball's centre lies on the axis of the
+  cone of rays through those border points (``fit_ball_cone``: exact for a sphere, also
+  when the image edge cuts it, where the image circle is pulled toward the visible
+  part); that axis meets the plane z = ball radius at the ball; where it does not (a
+  ball above the camera's horizon), the range from the cone's angle is used instead.
 - Beacons: a pink blob stacked on (or under) a yellow or sky-blue blob, identified by
   the band order (``field.BEACON_BANDS``). Range from the angle the two bands subtend,
   knowing their heights, so a near-horizontal view still works; bands cut by the image
@@ -76,22 +78,23 @@ def _circumcircle(p1, p2, p3):
     return centre, jnp.linalg.norm(p1 - centre, axis=-1), ok
 
 
-def fit_ball_circle(
+def ball_border(
     labels: jax.Array,
     label: jax.Array,
     centroid: jax.Array,
     bbox: jax.Array,
     window: int = BALL_WINDOW,
-):
-    """Circle of the blob ``label`` in a (H, W) label image from its border pixels.
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The silhouette points of the blob ``label`` in a (H, W) label image: per angle
+    bin about its (2,) ``centroid``, the farthest border pixel.
 
     Only a ``window`` x ``window`` grid over the blob's (4,) ``bbox`` (u_min, v_min,
     u_max, v_max) is looked at: every pixel of it when the box fits (the same border as
     a whole-image scan), else every k-th pixel with the smallest k that covers the box,
     the border then taken between grid neighbours k pixels apart.
 
-    Returns centre (2,) image coordinates, radius () pixels, ok () bool (at least one
-    non-degenerate triple).
+    Returns points (``NUM_BINS``, 2) image coordinates, has (``NUM_BINS``,) bool (the
+    bin has a border pixel) and the grid step k () int32 (pixels).
     """
     h, w = labels.shape
     extent = jnp.maximum(bbox[2] - bbox[0], bbox[3] - bbox[1]) + 1
@@ -124,9 +127,28 @@ def fit_ball_circle(
         -1,
     )
     best_key = jnp.max(jnp.where(bins == jnp.arange(NUM_BINS)[:, None, None], key, -1), axis=(1, 2))
-    has = best_key >= 0
     best = jnp.maximum(best_key, 0) % npix
-    pts = xy.reshape(-1, 2)[best]
+    return xy.reshape(-1, 2)[best], best_key >= 0, stride
+
+
+def fit_ball_circle(
+    labels: jax.Array,
+    label: jax.Array,
+    centroid: jax.Array,
+    bbox: jax.Array,
+    window: int = BALL_WINDOW,
+):
+    """Circle of the blob ``label`` in a (H, W) label image through its border points
+    (``ball_border``; arguments as there).
+
+    Returns centre (2,) image coordinates, radius () pixels, ok () bool (at least one
+    non-degenerate triple).
+    """
+    return _circle_through(*ball_border(labels, label, centroid, bbox, window))
+
+
+def _circle_through(pts: jax.Array, has: jax.Array, stride: jax.Array):
+    """``fit_ball_circle``'s circle from ``ball_border``'s points, flags and grid step."""
     i = jnp.arange(NUM_BINS)
     j, k = (i + TRIPLE_STEP) % NUM_BINS, (i + 2 * TRIPLE_STEP) % NUM_BINS
     centre, radius, ok = _circumcircle(pts[i], pts[j], pts[k])
@@ -137,6 +159,45 @@ def fit_ball_circle(
     # a coarser grid: the silhouette lies anywhere up to a step beyond them).
     radius = jnp.where(ok, radius, 0.0).sum() / n + 0.5 * stride
     return centre, radius, ok.any()
+
+
+# The silhouette cone's fit needs its border points to span this much of the cone's
+# circle in every direction (the smallest eigenvalue of their rays' scatter, rad^2):
+# points on a short arc leave the axis undetermined.
+CONE_MIN_SPREAD = 1e-4
+
+
+def fit_ball_cone(pose: jax.Array, points: jax.Array, has: jax.Array,
+                  intr: camera.Intrinsics = camera.ERS7) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """The ball's silhouette cone from its border points.
+
+    A sphere seen by a pinhole camera is outlined by the rays tangent to it: a circular
+    cone about the ray to its centre, of half-angle asin(radius / distance). Its image
+    is an ellipse whose centre is not the centre's image (far off it for a near ball
+    off the image centre), and the part of it a cut ball shows pulls a circle fitted in
+    the image toward the visible side; the cone's axis is exact from any three points
+    of the outline. The unit rays d_i through the points (``NUM_BINS``, 2) image
+    coordinates, those flagged in ``has``, satisfy d_i . u = cos(alpha) for the axis u
+    and half-angle alpha: w = u / cos(alpha) solves the linear least squares
+    d_i . w = 1.
+
+    Returns axis (3,) unit direction in the pose's frame, half-angle () rad, ok () bool
+    (at least three points spread round the cone, ``CONE_MIN_SPREAD``).
+    """
+    rays = camera.pixel_rays(pose, points, intr)
+    rays = rays / jnp.linalg.norm(rays, axis=-1, keepdims=True)
+    wt = has.astype(rays.dtype)
+    n = jnp.maximum(wt.sum(), 1.0)
+    mean = (wt[:, None] * rays).sum(0) / n
+    spread = jnp.linalg.eigvalsh(
+        (wt[:, None, None] * (rays - mean)[:, :, None] * (rays - mean)[:, None, :]).sum(0) / n)
+    normal = (wt[:, None, None] * rays[:, :, None] * rays[:, None, :]).sum(0)
+    w = jnp.linalg.solve(normal + 1e-9 * jnp.eye(3, dtype=rays.dtype), (wt[:, None] * rays).sum(0))
+    norm = jnp.linalg.norm(w)
+    ok = (has.sum() >= 3) & (spread[1] > CONE_MIN_SPREAD) & jnp.isfinite(norm) & (norm > 1.0)
+    axis = w / jnp.where(ok, norm, 1.0)
+    half = jnp.arccos(jnp.clip(1.0 / jnp.where(ok, norm, 2.0), -1.0, 1.0))
+    return axis, half, ok
 
 
 def recognise_ball(
@@ -151,15 +212,20 @@ def recognise_ball(
     valid = blobs.valid[s]
     k = jnp.argmax(valid)  # slots are sorted by area: the first valid is the largest
     found = valid[k]
-    centre, radius, ok = fit_ball_circle(
-        labels, blobs.label[s, k], blobs.centroid[s, k], blobs.bbox[s, k]
-    )
+    pts, has, stride = ball_border(labels, blobs.label[s, k], blobs.centroid[s, k],
+                                   blobs.bbox[s, k])
+    centre, radius, ok = _circle_through(pts, has, stride)
     centre = jnp.where(ok, centre, blobs.centroid[s, k])
     radius = jnp.where(ok, radius, jnp.sqrt(blobs.area[s, k] / jnp.pi))
-    on_plane, plane_ok = camera.pixel_to_plane(pose, centre, f.ball_radius, intr)
     ang = jnp.arctan(radius / jnp.sqrt(intr.fx * intr.fy))
+    # The ball's centre lies on the silhouette cone's axis (``fit_ball_cone``; the
+    # border points lie half a grid step inside the outline, which narrows the cone
+    # about the same axis); without a cone, on the ray through the circle's centre.
+    axis, half, cone_ok = fit_ball_cone(pose, pts, has, intr)
+    ray = jnp.where(cone_ok, axis, camera.pixel_rays(pose, centre, intr))
+    ang = jnp.where(cone_ok, half + 0.5 * stride / jnp.sqrt(intr.fx * intr.fy), ang)
     rng = f.ball_radius / jnp.maximum(jnp.sin(ang), 1e-6)
-    ray = camera.pixel_rays(pose, centre, intr)
+    on_plane, plane_ok = camera.ray_to_plane(pose, ray, f.ball_radius)
     by_size = pose[:3, 3] + rng * ray / jnp.linalg.norm(ray)
     position = jnp.where(plane_ok, on_plane, by_size)
     return BallPercept(
