@@ -82,14 +82,11 @@ def test_striker_kicks_the_ball_at_the_goal_and_scores():
 
 
 @SLOW
-@pytest.mark.xfail(strict=True, reason="not met yet (eval/RESULTS.md, striker on the calibrated "
-                   "odometry): 21 of 32 (66%, 48-80%) measured 2026-12-16 with the shot at the "
-                   "mouth's bisector (seed 1: 24 of 32; without that aim 25 and 20, so 45 of "
-                   "64 = 70% either way); in most misses the first kick, from 1.9 m, went "
-                   "20-45 degrees left and left the ball beside the goal for a set-up kick")
 def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
-    within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement."""
+    within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement.
+    Measured 2026-12-17 with the ball on its silhouette cone's axis (eval/RESULTS.md,
+    "Striker: the first kick's heading"): 26 of 32 (seed 1: 28 of 32)."""
     cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=32, seconds=20.0,
                             physics="mujoco", localization="plpdl", known_start=True,
                             stop_scored=True, batch=4)
