@@ -5,7 +5,7 @@ the floor); with the robot-frame pose they are relative to the robot, metres.
 
 - Ball: the largest dense orange blob. Its border pixels (pixels of the blob with a
   4-neighbour outside it, not on the image edge, where the silhouette is cut; looked
-  for only in a window over the blob's bounding box, see ``fit_ball_circle``) are
+  for only in a window over the blob's bounding box, see ``ball_border``) are
   binned by angle around the blob centroid; the farthest border pixel of each bin is
   kept, and the circle through each of 16 triples of bins about 120 degrees apart is
   averaged (the image centre and radius). The ball's centre lies on the axis of the
@@ -131,24 +131,15 @@ def ball_border(
     return xy.reshape(-1, 2)[best], best_key >= 0, stride
 
 
-def fit_ball_circle(
-    labels: jax.Array,
-    label: jax.Array,
-    centroid: jax.Array,
-    bbox: jax.Array,
-    window: int = BALL_WINDOW,
-):
-    """Circle of the blob ``label`` in a (H, W) label image through its border points
-    (``ball_border``; arguments as there).
+def fit_ball_circle(pts: jax.Array, has: jax.Array, stride: jax.Array):
+    """The ball's circle in the image through its border points (``ball_border``'s
+    points (``NUM_BINS``, 2), flags (``NUM_BINS``,) and grid step): the average of the
+    circles through triples of bins about 120 degrees apart (Impossibles 2007 report,
+    section 4.4.2).
 
     Returns centre (2,) image coordinates, radius () pixels, ok () bool (at least one
     non-degenerate triple).
     """
-    return _circle_through(*ball_border(labels, label, centroid, bbox, window))
-
-
-def _circle_through(pts: jax.Array, has: jax.Array, stride: jax.Array):
-    """``fit_ball_circle``'s circle from ``ball_border``'s points, flags and grid step."""
     i = jnp.arange(NUM_BINS)
     j, k = (i + TRIPLE_STEP) % NUM_BINS, (i + 2 * TRIPLE_STEP) % NUM_BINS
     centre, radius, ok = _circumcircle(pts[i], pts[j], pts[k])
@@ -161,9 +152,10 @@ def _circle_through(pts: jax.Array, has: jax.Array, stride: jax.Array):
     return centre, radius, ok.any()
 
 
-# The silhouette cone's fit needs its border points to span this much of the cone's
-# circle in every direction (the smallest eigenvalue of their rays' scatter, rad^2):
-# points on a short arc leave the axis undetermined.
+# The silhouette cone's fit needs its border points' rays to spread this much across
+# (the second-smallest eigenvalue of their scatter, rad^2; the smallest lies along the
+# axis): points on a short arc, or a ball a few pixels wide, leave the axis undetermined
+# (1e-4 is a ball under 3 pixels in radius seen whole).
 CONE_MIN_SPREAD = 1e-4
 
 
@@ -214,7 +206,7 @@ def recognise_ball(
     found = valid[k]
     pts, has, stride = ball_border(labels, blobs.label[s, k], blobs.centroid[s, k],
                                    blobs.bbox[s, k])
-    centre, radius, ok = _circle_through(pts, has, stride)
+    centre, radius, ok = fit_ball_circle(pts, has, stride)
     centre = jnp.where(ok, centre, blobs.centroid[s, k])
     radius = jnp.where(ok, radius, jnp.sqrt(blobs.area[s, k] / jnp.pi))
     ang = jnp.arctan(radius / jnp.sqrt(intr.fx * intr.fy))
