@@ -29,6 +29,24 @@ def test_candidate_components_equal_scipy_8_connected():
         assert np.all(ours <= np.arange(len(idx)))  # the smallest list position
 
 
+def test_candidate_components_join_a_long_winding_line():
+    """A serpentine of 1,011 pixels (a line that turns back on itself ten times, as the
+    field's border or a robot's outline can) is one component, as scipy says, within
+    the default rounds: min-label propagation split it into 6 after 64 rounds."""
+    h, w, cap = 80, 104, 1024
+    cand = np.zeros((h, w), bool)
+    for k, r in enumerate(range(2, 40, 4)):
+        cand[r, 2:100] = True
+        cand[r:r + 5, 99 if k % 2 == 0 else 2] = True
+    idx = np.flatnonzero(cand)
+    padded = np.full(cap, h * w, np.int32)
+    padded[: len(idx)] = idx
+    ours = np.asarray(jax.jit(lines._candidate_components, static_argnums=(1, 2))(
+        jnp.asarray(padded), h, w))[: len(idx)]
+    assert ndimage.label(cand, structure=np.ones((3, 3)))[1] == 1
+    np.testing.assert_array_equal(ours, 0)
+
+
 def test_reduce_half_takes_dominant_class_with_line_priority():
     rng = np.random.default_rng(1)
     classes = rng.integers(0, 9, (16, 20))

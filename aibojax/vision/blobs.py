@@ -156,6 +156,20 @@ def label_runs(
     b = jnp.where(lvalid, b, max_runs)
     overflow = (n_runs > max_runs) | (n_links > max_links)
 
+    parent, converged, rounds = union_find(a, b, lvalid, max_runs + 1, max_iters)
+    runs = Runs(start=start, end_u=run_end, root=parent[:max_runs], valid=valid, run_id=run_id)
+    return runs, converged & ~overflow, rounds
+
+
+def union_find(a: jax.Array, b: jax.Array, valid: jax.Array, size: int, max_iters: int
+               ) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Components of the graph on nodes ``0 .. size-1`` with edges (a[i], b[i]) (L,)
+    int32 where ``valid`` (L,) bool, by Shiloach-Vishkin hooking (module doc): every
+    node's root, the smallest node of its component, after at most ``max_iters``
+    (static) rounds. Index ``size - 1`` may serve invalid edges as a sentinel.
+
+    Returns (root (size,) int32, converged () bool, rounds () int32).
+    """
     def compress(parent):
         def body(state):
             par, _ = state
@@ -165,12 +179,12 @@ def label_runs(
         return jax.lax.while_loop(lambda s: s[1], body, (parent, jnp.array(True)))[0]
 
     def consistent(parent):
-        return ~jnp.any(parent[a] != parent[b])
+        return ~jnp.any(valid & (parent[a] != parent[b]))
 
     def step(state):
         parent, _, it = state
         ra, rb = parent[a], parent[b]
-        hi = jnp.where(lvalid, jnp.maximum(ra, rb), max_runs + 1)
+        hi = jnp.where(valid, jnp.maximum(ra, rb), size)
         parent = parent.at[hi].min(jnp.minimum(ra, rb), mode="drop")
         parent = compress(parent)
         return parent, consistent(parent), it + 1
@@ -178,11 +192,8 @@ def label_runs(
     def cond(state):
         return ~state[1] & (state[2] < max_iters)
 
-    init = jnp.arange(max_runs + 1, dtype=jnp.int32)
-    state = (init, consistent(init), jnp.int32(0))
-    parent, converged, rounds = jax.lax.while_loop(cond, step, state)
-    runs = Runs(start=start, end_u=run_end, root=parent[:max_runs], valid=valid, run_id=run_id)
-    return runs, converged & ~overflow, rounds
+    init = jnp.arange(size, dtype=jnp.int32)
+    return jax.lax.while_loop(cond, step, (init, consistent(init), jnp.int32(0)))
 
 
 def run_labels(runs: Runs, mask: jax.Array) -> jax.Array:

@@ -35,7 +35,7 @@ from flax import struct
 
 from aibojax.field import ColorClass
 from aibojax.types import LinePercepts
-from aibojax.vision import camera
+from aibojax.vision import blobs, camera
 
 WHITE, GREEN = int(ColorClass.WHITE), int(ColorClass.GREEN)
 SCAN_COLUMNS = tuple(2 + 20 * i for i in range(6))
@@ -290,9 +290,10 @@ def _corners(ground, ok, params: LineParams):
 def _candidate_components(idx: jax.Array, h: int, w: int, max_iters: int = 64):
     """8-connected components of the candidate pixels listed in ``idx`` (C,) (flat
     indices of the (h, w) image, h * w for an empty slot): (C,) int32 component ids,
-    the smallest list position in each component. Min-label propagation over each
-    point's 8 neighbours with pointer jumping, as ``blobs.label_components`` does on
-    images, but on the short list."""
+    the smallest list position in each component. The list's neighbour pairs are merged
+    by the hooking union-find of ``blobs.union_find``: a long winding line (the field's
+    border across the image) needs a few rounds, where min-label propagation needs one
+    per few pixels of its length."""
     c = idx.shape[0]
     pos = jnp.arange(c, dtype=jnp.int32)
     grid = jnp.full(h * w + 1, c, jnp.int32).at[idx].set(pos)[: h * w].reshape(h, w)
@@ -300,19 +301,10 @@ def _candidate_components(idx: jax.Array, h: int, w: int, max_iters: int = 64):
     v, u = jnp.minimum(idx, h * w - 1) // w + 1, jnp.minimum(idx, h * w - 1) % w + 1
     nbr = jnp.stack([grid[v + dv, u + du] for dv, du in DIRECTIONS], -1)  # (C, 8)
     nbr = jnp.where((idx < h * w)[:, None], nbr, c)  # empty slots link to nothing
-
-    def step(state):
-        lab, _, it = state
-        ext = jnp.concatenate([lab, jnp.array([c], jnp.int32)])
-        new = jnp.minimum(lab, ext[nbr].min(-1))
-        new = new[new]
-        new = new[new]
-        return new, jnp.any(new != lab), it + 1
-
-    lab, _, _ = jax.lax.while_loop(
-        lambda s: s[1] & (s[2] < max_iters), step, (pos, jnp.array(True), jnp.int32(0))
-    )
-    return lab
+    a = jnp.broadcast_to(pos[:, None], nbr.shape).reshape(-1)
+    b = nbr.reshape(-1)
+    root, _, _ = blobs.union_find(a, b, b < c, c + 1, max_iters)
+    return root[:c]
 
 
 def detect_lines(
