@@ -225,3 +225,36 @@ def test_match_robots_localize_on_the_loops_calibrated_odometry(rolled):
     assert loop.localization_params("achieved") == LocalizationParams()
     with pytest.raises(ValueError, match="'wheels'"):
         loop.localization_params("wheels")
+
+
+def test_placed_robots_know_where_the_referee_put_them():
+    """A robot the referee teleports (kick-off after a goal, half time, parking,
+    re-entry) restarts its localization at the place and its world model over, as the
+    game controller's state tells it; the others keep theirs. Without it the PLPDL
+    robots of a 4v4 against switched-off robots started each restart 0.4-0.8 m and 30-50
+    degrees off (eval/RESULTS.md, "Restarts: robots told where they were put")."""
+    match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=1, localization="plpdl"))
+    init, _, _, _, _, reset, _, physics = ph._compiled(match)
+    qpos = match.kickoff_qpos()[None]
+    kin = physics.kinematics(physics.start(qpos, np.zeros((1, match.world.scene.model.nv))))
+    fuzzy = pl.named_strategy("fuzzy_tsd")
+    params = jax.tree.map(lambda x: x[None], match.params(fuzzy, fuzzy))
+    state = init(jax.random.split(jax.random.key(0), 1), kin, params)
+    moved = state.agents.belief.replace(
+        rel=state.agents.belief.rel + 1.0, last_update=state.agents.belief.last_update + 5.0)
+    state = state.replace(agents=state.agents.replace(belief=moved, lost=jnp.ones((1, 2), bool)))
+    put = np.array([[0.0, 0.0, 0.0], [1.2, -0.7, np.pi / 2]], np.float32)
+    ev = ph.Events(goal=jnp.zeros(1, jnp.int32), out=jnp.zeros(1, bool),
+                   restart=jnp.zeros(1, bool), ball_to=jnp.zeros((1, 2)),
+                   place=jnp.array([[False, True]]), place_pose=jnp.asarray(put)[None])
+    after = reset(state, ev)
+    est = jax.vmap(jax.vmap(match.world.agent.pose_estimate))(after.agents)
+    before = jax.vmap(jax.vmap(match.world.agent.pose_estimate))(state.agents)
+    np.testing.assert_allclose(est[0, 1], put[1], atol=0.02)
+    np.testing.assert_array_equal(est[0, 0], before[0, 0])  # robot 0 was not placed
+    assert after.agents.lost.tolist() == [[True, False]]
+    fresh = match.world.agent.player.init()
+    for got, want, kept in zip(jax.tree.leaves(after.agents.belief),
+                               jax.tree.leaves(fresh), jax.tree.leaves(moved), strict=True):
+        np.testing.assert_array_equal(got[0, 1], want)
+        np.testing.assert_array_equal(got[0, 0], kept[0, 0])

@@ -401,13 +401,18 @@ class PhysicsMatch:
                      jnp.asarray(self.team), self.cfg)
 
     def reset_placed(self, state: loop.LoopState, ev: Events) -> loop.LoopState:
-        """Placed robots' motion controllers start over (no skill left running) and
-        their odometry stops (a teleport is no walk)."""
+        """Placed robots' motion controllers start over (no skill left running), their
+        odometry stops (a teleport is no walk) and they know where they were put
+        (``Agent.placed``)."""
+        def where_placed(new, old):
+            return jax.tree.map(
+                lambda f, m: jnp.where(ev.place.reshape((-1,) + (1,) * (m.ndim - 1)), f, m),
+                new, old)
+
         fresh = jax.vmap(lambda _: self.world.motion.init())(jnp.arange(self.cfg.num_robots))
-        motion = jax.tree.map(
-            lambda f, m: jnp.where(ev.place.reshape((-1,) + (1,) * (m.ndim - 1)), f, m),
-            fresh, state.motion)
-        return state.replace(motion=motion,
+        told = jax.vmap(self.world.agent.placed)(state.agents, ev.place_pose)
+        return state.replace(motion=where_placed(fresh, state.motion),
+                             agents=where_placed(told, state.agents),
                              velocity=jnp.where(ev.place[:, None], 0.0, state.velocity),
                              moved=jnp.where(ev.place[:, None], 0.0, state.moved))
 
