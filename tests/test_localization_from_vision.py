@@ -228,3 +228,54 @@ def test_adapter_keeps_the_slots_of_a_stable_sort(observed):
                 np.testing.assert_array_equal(have, want, err_msg=name)
             else:
                 np.testing.assert_allclose(have, want, atol=2e-5, err_msg=name)
+
+
+def test_centre_circle_arcs_are_dropped_at_the_pose_estimate():
+    """Facing the centre circle from the kick-off places, line detection takes two of
+    its arcs for lines (and their meeting for an L corner); at the true pose
+    ``drop_centre_circle`` removes them, and every line and corner left is the field's
+    (within 5 cm and 3 degrees, 15 cm for corners). A robot that is lost keeps them."""
+    from aibojax.field import DEFAULT_FIELD
+    from aibojax.localization.from_vision import drop_centre_circle
+    from aibojax.localization.observation import line_range_bearing
+
+    feats = field_features()
+    radius = DEFAULT_FIELD.centre_circle_radius
+    posed = [(0.8, 0.0, 0.0, 0.0), (-0.8, 0.0, 0.0, 0.0), (0.6, 0.25, 0.0, 0.0),
+             (0.1, -0.7, 0.0, 0.0)]
+    scenes = jax.tree.map(lambda *a: jnp.stack(a), *[_scene(*c) for c in posed])
+    frames = render.render_batch(scenes, render.default_render_params(),
+                                 jax.random.split(jax.random.key(8), len(posed)))
+    per, before = _perceive(frames, scenes)
+    poses = scenes.robot_pose
+
+    @jax.jit
+    def dropped(per, trusted):
+        lines = jax.vmap(drop_centre_circle, in_axes=(0, 0, None, None))(
+            per.lines, poses, radius, trusted)
+        return jax.vmap(observations_from_vision)(per.replace(lines=lines))
+
+    after, kept = dropped(per, True), dropped(per, False)
+    for a, b in zip(jax.tree.leaves(kept), jax.tree.leaves(before), strict=True):
+        np.testing.assert_array_equal(a, b)  # lost: nothing dropped
+    truth = jax.tree.map(np.asarray, frames.truth)
+    arcs = 0
+    for b in range(len(posed)):
+        d_hat, b_hat = (np.asarray(a) for a in line_range_bearing(
+            poses[b], feats.line_a, feats.line_b))
+
+        def off_field(obs, s):
+            err = np.abs(obs.line_dist[b, s] - d_hat) + 0.3 * np.abs(
+                np.asarray(wrap_angle(obs.line_bearing[b, s] - b_hat)))
+            k = int(np.argmin(err))
+            return (abs(obs.line_dist[b, s] - d_hat[k]) > 0.05 or abs(float(wrap_angle(
+                obs.line_bearing[b, s] - b_hat[k]))) > np.radians(3))
+
+        arcs += sum(off_field(before, s) for s in np.flatnonzero(before.line_valid[b]))
+        assert not any(off_field(after, s) for s in np.flatnonzero(after.line_valid[b])), b
+        assert after.line_valid[b].any(), b  # the halfway line or another stays
+        for s in np.flatnonzero(after.corner_valid[b]):
+            xy = after.corner_dist[b, s] * np.array([np.cos(after.corner_bearing[b, s]),
+                                                     np.sin(after.corner_bearing[b, s])])
+            assert np.linalg.norm(truth.corners[b] - xy, axis=1).min() <= 0.15, b
+    assert arcs >= 3, arcs  # the arcs were there to drop

@@ -55,8 +55,9 @@ from flax import struct
 from aibojax.agent.belief_input import belief_input
 from aibojax.agent.sensors import Sensors, camera_in_robot_frame
 from aibojax.belief import model as wmlib
+from aibojax.field import DEFAULT_FIELD as FIELD
 from aibojax.localization import LocalizationParams, make_localizer
-from aibojax.localization.from_vision import observations_from_vision
+from aibojax.localization.from_vision import drop_centre_circle, observations_from_vision
 from aibojax.localization.observation import empty_percepts
 from aibojax.robot import constants as C
 from aibojax.types import (
@@ -219,7 +220,11 @@ class Agent:
         ``ok`` () bool its flag, ``percepts`` this frame's vision."""
         cfg = self.config
         k_next, k_move, k_sense = jax.random.split(state.key, 3)
-        obs = observations_from_vision(percepts)
+        # Arcs of the centre circle are no field lines: dropped where the last estimate
+        # puts them (``from_vision.drop_centre_circle``).
+        lines = drop_centre_circle(percepts.lines, self.pose_estimate(state),
+                                   FIELD.centre_circle_radius, ~state.lost)
+        obs = observations_from_vision(percepts.replace(lines=lines))
         loc, pose, spread = self._localize(state.loc, sensors, obs, k_move, k_sense)
         loc = jax.tree.map(lambda new, old: jnp.where(ok, new, old), loc, state.loc)
         wide = jnp.max(spread[:2]) > cfg.lost_spread

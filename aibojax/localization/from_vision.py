@@ -87,6 +87,37 @@ def corner_orientations(lines: LinePercepts, pairs: jax.Array | None = None) -> 
     return jnp.arctan2(v[:, 1], v[:, 0])
 
 
+# A floor segment with both ends this near the centre circle's stripe (metres beyond its
+# radius, at the pose estimate) is taken for one of its arcs; a corner this near the
+# centre for one that arcs make (the field has no L or T corner within 1 m of it).
+CIRCLE_MARGIN = 0.12
+CIRCLE_CORNER_CLEARANCE = 0.4
+
+
+def drop_centre_circle(lines: LinePercepts, pose: jax.Array, radius: float,
+                       trusted: jax.Array) -> LinePercepts:
+    """``lines`` without the segments and corners that lie on the centre circle of
+    ``radius`` m as seen from the pose estimate ``pose`` (3,) (field frame), where
+    ``trusted`` () bool (a robot that is lost keeps them all).
+
+    Line detection fits straight segments, and a robot facing the centre circle from
+    0.6-0.8 m (the kick-off places) finds two of its arcs, 0.4-0.6 m chords at 40-70
+    degrees to every field line, and an L corner where they meet; taken for field lines
+    they turned the heading estimate by up to 50 degrees within a second of a kick-off.
+    """
+    c, s = jnp.cos(pose[2]), jnp.sin(pose[2])
+    rot = jnp.array([[c, -s], [s, c]])
+
+    def from_centre(xy):
+        return jnp.linalg.norm(xy @ rot.T + pose[:2], axis=-1)
+
+    arc = trusted & jnp.all(from_centre(lines.ground_ends) <= radius + CIRCLE_MARGIN, axis=-1)
+    i, j = np.triu_indices(lines.valid.shape[0], 1)
+    near = trusted & (from_centre(lines.corner) <= radius + CIRCLE_CORNER_CLEARANCE)
+    return lines.replace(valid=lines.valid & ~arc,
+                         corner_valid=lines.corner_valid & ~arc[i] & ~arc[j] & ~near)
+
+
 def observations_from_vision(percepts: VisionPercepts) -> LandmarkObservations:
     """``LandmarkObservations`` of one frame's ``VisionPercepts`` (module docstring).
 
