@@ -163,29 +163,6 @@ def test_robot_near_the_ball_stops_to_sweep_when_it_has_seen_no_landmark(agent):
     assert int(kick.kick) == 0 and float(kick.speed) == pytest.approx(0.8)
 
 
-def test_an_unknown_ball_is_looked_for_near_the_feet_every_other_stretch(agent):
-    """A robot that knows of no ball searches with the standing head for
-    ``near_stretches`` head sweeps, then as long with the head down at ground points
-    sweeping across (``tick.NEAR_SEARCH``), and so on; not while it is lost (the
-    landmark scan has the head). In 4v4 matches whole teams turned in place for 20 s
-    with the ball 0.35-0.7 m from two of them, in none of their images."""
-    step = jax.jit(agent.step)
-    cfg = agent.config
-    stretch = cfg.near_stretches * cfg.scan_period
-    state = agent.init(jax.random.key(6), pl.named_strategy("fuzzy_tsd"), 0, jnp.zeros(3))
-    black = jnp.zeros((C.CAMERA_HEIGHT, C.CAMERA_WIDTH, 3), jnp.uint8)
-    for t, near in ((stretch - 0.3, False), (stretch + 0.3, True), (2 * stretch - 0.3, True),
-                    (2 * stretch + 0.3, False), (3 * stretch + 1.0, True)):
-        after, command = step(state, _sensors(black), _game(t))
-        assert bool(command.looking), t  # the player searches for the ball
-        assert bool(after.look_valid) == near, t
-        if near:
-            assert float(after.look[0]) == pytest.approx(tick.NEAR_SEARCH[0])
-    lost = agent.init(jax.random.key(7), pl.named_strategy("fuzzy_tsd"), 0)  # no pose known
-    after, command = step(lost, _sensors(black), _game(stretch + 0.3))
-    assert bool(after.lost) and not bool(after.look_valid)
-
-
 def test_a_near_ball_unseen_for_a_while_is_looked_for_at_the_feet(agent):
     """A ball believed 0.32 m away and not seen since: within ``search_near_after`` s the
     head tracks it where the belief holds it; after that it looks down at ground points

@@ -230,6 +230,16 @@ def test_adapter_keeps_the_slots_of_a_stable_sort(observed):
                 np.testing.assert_allclose(have, want, atol=2e-5, err_msg=name)
 
 
+def _off_field(obs, b, s, d_hat, b_hat) -> bool:
+    """Line slot s of frame b is none of the field's lines (distances ``d_hat`` and
+    bearings ``b_hat`` of their feet): off by more than 5 cm or 3 degrees."""
+    err = np.abs(obs.line_dist[b, s] - d_hat) + 0.3 * np.abs(
+        np.asarray(wrap_angle(obs.line_bearing[b, s] - b_hat)))
+    k = int(np.argmin(err))
+    return bool(abs(obs.line_dist[b, s] - d_hat[k]) > 0.05 or abs(float(wrap_angle(
+        obs.line_bearing[b, s] - b_hat[k]))) > np.radians(3))
+
+
 def test_centre_circle_arcs_are_dropped_at_the_pose_estimate():
     """Facing the centre circle from the kick-off places, line detection takes two of
     its arcs for lines (and their meeting for an L corner); at the true pose
@@ -264,15 +274,10 @@ def test_centre_circle_arcs_are_dropped_at_the_pose_estimate():
         d_hat, b_hat = (np.asarray(a) for a in line_range_bearing(
             poses[b], feats.line_a, feats.line_b))
 
-        def off_field(obs, s):
-            err = np.abs(obs.line_dist[b, s] - d_hat) + 0.3 * np.abs(
-                np.asarray(wrap_angle(obs.line_bearing[b, s] - b_hat)))
-            k = int(np.argmin(err))
-            return (abs(obs.line_dist[b, s] - d_hat[k]) > 0.05 or abs(float(wrap_angle(
-                obs.line_bearing[b, s] - b_hat[k]))) > np.radians(3))
-
-        arcs += sum(off_field(before, s) for s in np.flatnonzero(before.line_valid[b]))
-        assert not any(off_field(after, s) for s in np.flatnonzero(after.line_valid[b])), b
+        arcs += sum(_off_field(before, b, s, d_hat, b_hat)
+                    for s in np.flatnonzero(before.line_valid[b]))
+        assert not any(_off_field(after, b, s, d_hat, b_hat)
+                       for s in np.flatnonzero(after.line_valid[b])), b
         assert after.line_valid[b].any(), b  # the halfway line or another stays
         for s in np.flatnonzero(after.corner_valid[b]):
             xy = after.corner_dist[b, s] * np.array([np.cos(after.corner_bearing[b, s]),

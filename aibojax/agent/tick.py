@@ -32,9 +32,7 @@ leg odometry (which misses turns) while it walks round the ball to its kick spot
 sweep gives the localizer landmarks again (report section 5.4: active perception when
 localization needs data). A ball believed that near but not seen for ``search_near_after``
 s is looked for near the robot: the head looks down at ground points that sweep across
-in front of it (``NEAR_SEARCH``), whatever else the head was asked to do; a ball not
-known at all is looked for so every other ``near_stretches`` sweeps of the player's
-search (unless localization has the head). The standing
+in front of it (``NEAR_SEARCH``), whatever else the head was asked to do. The standing
 head (and its scan) sees no ground nearer than 0.67 m (the image's bottom edge): in a
 C MuJoCo closed loop of 32 striker worlds a ball 0.15-0.45 m from a robot that had not
 seen it for 2 s lay in none of its 714 images while the robot turned about it, and
@@ -91,8 +89,7 @@ class AgentConfig:
     stopping to turn (off for a player that does not play the ball, such as the waypoint
     walk of the localization scenarios: lost, it would walk on blind). search_near_after:
     s a ball believed within ``track_ball_within`` goes unseen before the head looks for
-    it at the feet (0: never). near_stretches: head sweeps of each far and each near
-    stretch of the search for a ball not known at all (0: far only). relocalize_after:
+    it at the feet (0: never). relocalize_after:
     s without a goal or beacon found after which a robot near the ball stops for one
     head sweep (0: never; the oracle, which knows its pose, never does). frame_period: s
     between ticks.
@@ -107,7 +104,6 @@ class AgentConfig:
     scan_turn: float = 0.2  # the learned walk turns the wrong way beyond about 0.2
     lost_plays_ball: bool = True
     search_near_after: float = 2.0
-    near_stretches: int = 2
     relocalize_after: float = 2.0
     frame_period: float = CAMERA_PERIOD
 
@@ -248,11 +244,8 @@ class Agent:
         lm = percepts.landmarks
         landmarks = (jnp.sum(lm.goals_found) + jnp.sum(lm.beacons_found)) * ok
         landmark_time = jnp.where(landmarks > 0, game.time, state.landmark_time)
-        due = self._search_due(game.time - wm.last_update[wmlib.BALL], command)
-        # A ball not known at all is looked for near the feet too, every other stretch
-        # of the search (the standing head's image misses the ground within 0.67 m).
-        search = due & (ball_near | (~ball_known & ~lost & ~sensing
-                                     & self._near_stretch(game.time)))
+        search = ball_near & self._search_due(game.time - wm.last_update[wmlib.BALL],
+                                              command)
         relocalize = ball_near & ~search & self._relocalize_due(game.time - landmark_time)
         command = _active_perception(command, lost & ~plays_ball,
                                      (sensing & ~ball_near) | relocalize, relocalize,
@@ -279,15 +272,6 @@ class Agent:
         if wait <= 0:
             return jnp.asarray(False)
         return (ball_age >= wait) & (command.kick < 0) & ~command.owns_ball
-
-    def _near_stretch(self, time: jax.Array) -> jax.Array:
-        """() bool: at game time ``time`` () s a search for an unknown ball looks near
-        the feet: the second of each two stretches of ``near_stretches`` head sweeps
-        (``scan_period`` s each), the first looking far with the standing head."""
-        n = self.config.near_stretches
-        if n <= 0:
-            return jnp.asarray(False)
-        return (time // (n * self.config.scan_period)) % 2 == 1
 
     def _relocalize_due(self, age: jax.Array) -> jax.Array:
         """() bool: ``age`` () s after the last goal or beacon found, the robot is in a
