@@ -84,10 +84,12 @@ MATCHES, HALF_SECONDS = 4, 30.0
 
 @SLOW
 @pytest.mark.xfail(strict=True, reason=(
-    "measured 2026-12-16 23:00 on this code (the test's 4 matches, seed 0): 2 won, 2 "
-    "drawn, none lost, so not the 3 wins asked; over 8 matches (seeds 0 and 1) 4 won, 4 "
-    "drawn, goal difference +0.75 a match, t interval -0.12 to +1.62 (eval/RESULTS.md, "
-    "'Four against four switched off, on the striker's fixes')"))
+    "measured on the test's 4 matches (seed 0): 2 won, 2 drawn on 2026-12-16 23:00; 1 won, "
+    "3 drawn on 2026-12-17 01:10 with placed robots told their place and the centre "
+    "circle's arcs dropped; over 8 matches of 2026-12-16 (seeds 0 and 1) 4 won, 4 drawn, "
+    "goal difference +0.75 a match, t interval -0.12 to +1.62 (eval/RESULTS.md, 'Four "
+    "against four switched off, on the striker's fixes' and 'Restarts: robots told where "
+    "they were put')"))
 def test_a_team_of_4_beats_a_team_switched_off():
     match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=4, half_seconds=HALF_SECONDS))
     assert match.cfg.play == "kick"
