@@ -86,8 +86,9 @@ def test_striker_scores_in_80_percent_of_32_worlds():
     """The issue's target: a robot started 1 m behind the ball facing the goal scores
     within 20 s in >= 80% of 32 worlds, every stage real, PLPDL from the placement.
     Measured 2026-12-17 with the ball on its silhouette cone's axis (eval/RESULTS.md,
-    "Striker: the first kick's heading"): 27 of 32 (seed 1: 25 of 32; 26 and 28, then 27
-    and 27, on the code before main's two latest vision and localization changes)."""
+    "Striker: the first kick's heading"): 27 of 32 (seed 1: 25 of 32; 26 and 28, 27
+    and 27, 27 and 25 on the code before main's latest vision, localization and tick
+    changes)."""
     cfg = sc.ScenarioConfig(name="striker", start="behind_ball", worlds=32, seconds=20.0,
                             physics="mujoco", localization="plpdl", known_start=True,
                             stop_scored=True, batch=4)
