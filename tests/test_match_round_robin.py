@@ -77,20 +77,17 @@ def test_physics_round_robin_on_mjx_is_one_batch(tmp_path, capsys):
 
 # The claim "a team of 4 beats a team with its robots switched off", in physics: 4v4, the
 # full pipeline (PLPDL), C MuJoCo, the kick play (the default). MATCHES matches of two
-# HALF_SECONDS halves (about an hour on a shared 2-core CPU); ``eval/bench_match.py
+# HALF_SECONDS halves (11-25 minutes on a shared 2-core CPU); ``eval/bench_match.py
 # --against-off`` plays it on a GPU.
 MATCHES, HALF_SECONDS = 4, 30.0
 
 
 @SLOW
-@pytest.mark.xfail(strict=True, reason=(
-    "measured on the test's 4 matches (seed 0): 2 won, 2 drawn on 2026-12-16 23:00; 1 won, "
-    "3 drawn on 2026-12-17 01:10 with placed robots told their place and the centre "
-    "circle's arcs dropped; over 8 matches of 2026-12-16 (seeds 0 and 1) 4 won, 4 drawn, "
-    "goal difference +0.75 a match, t interval -0.12 to +1.62 (eval/RESULTS.md, 'Four "
-    "against four switched off, on the striker's fixes' and 'Restarts: robots told where "
-    "they were put')"))
 def test_a_team_of_4_beats_a_team_switched_off():
+    """Measured 2026-12-17 on this code: 4 won of 4 (1-0 each; eval/RESULTS.md,
+    "Restarts: robots told where they were put"). The matches are chaotic: the code
+    before the ball's cone fit won 1 and 2 of these 4, and 9 of 16 over two seeds and
+    two shot aims."""
     match = ph.PhysicsMatch(ph.PhysicsMatchConfig(per_side=4, half_seconds=HALF_SECONDS))
     assert match.cfg.play == "kick"
     params, playing = tournament.switched_off_params(match, "fuzzy_tsd", MATCHES, 8)
