@@ -49,15 +49,31 @@ command_of() {
 }
 
 declare -A limit=([striker]=420 [loop]=240 [match]=420 [profile]=300 [off]=420 [robin]=600)
-command -v nvidia-smi >/dev/null && nvidia-smi -L | tee "$out/cards.txt"
+seconds_of() {
+  local s=${1#*:}
+  [ "$s" != "$1" ] || s=${limit[${1%%:*}]:-}
+  echo "$s"
+}
+
+# Every job is checked before the first runs: a mistake in the last one would otherwise
+# show only after the others' device time was spent.
 for job in "${jobs[@]}"; do
   name=${job%%:*}
-  seconds=${job#*:}
-  [ "$seconds" != "$job" ] || seconds=${limit[$name]:-}
-  if ! cmd=$(command_of "$name") || [ -z "$seconds" ]; then
+  if ! command_of "$name" >/dev/null; then
     echo "gpu_targets: unknown job '$name' (known: ${!limit[*]})" >&2
     exit 2
   fi
+  if ! [[ $(seconds_of "$job") =~ ^[1-9][0-9]*$ ]]; then
+    echo "gpu_targets: job '$name': limit '${job#*:}' is not a whole number of seconds > 0" >&2
+    exit 2
+  fi
+done
+
+command -v nvidia-smi >/dev/null && nvidia-smi -L | tee "$out/cards.txt"
+for job in "${jobs[@]}"; do
+  name=${job%%:*}
+  seconds=$(seconds_of "$job")
+  cmd=$(command_of "$name")
   start=$(date +%s)
   timeout "$seconds" $cmd > "$out/$name.log" 2>&1
   rc=$?

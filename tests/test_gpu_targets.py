@@ -43,7 +43,14 @@ def test_a_job_out_of_time_is_reported_and_the_next_still_runs(tmp_path):
     assert jobs[1].startswith("striker: rc=")
 
 
-def test_an_unknown_job_is_named(tmp_path):
-    done = _run(tmp_path, "strikr")
+def test_an_unknown_job_is_named_before_any_job_runs(tmp_path):
+    done = _run(tmp_path, "loop", "strikr")
     assert done.returncode == 2
     assert "unknown job 'strikr'" in done.stderr
+    assert not (tmp_path / "jobs.txt").exists()
+
+
+def test_a_bad_limit_is_named(tmp_path):
+    done = _run(tmp_path, "striker:abc")
+    assert done.returncode == 2
+    assert "job 'striker': limit 'abc' is not a whole number" in done.stderr
